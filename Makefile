@@ -1,0 +1,38 @@
+# hexfail_mj: `make demo` installs everything and flies the 1,3,5 failure; `make test` runs the tests.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test install system-deps bench clean
+
+demo: install
+	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m hexfail_mj.fly --fail 1,3,5
+
+test: install
+	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m pytest -q
+
+bench: install
+	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m hexfail_mj.bench
+
+install: system-deps $(STAMP)
+
+# OSMesa for headless rendering (Debian's libosmesa6); installed when missing and we are root.
+system-deps:
+	@if ! ldconfig -p 2>/dev/null | grep -q libOSMesa; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "installing libosmesa6 (headless OpenGL)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libosmesa6 >/dev/null; \
+	  else \
+	    echo "warning: libOSMesa not found; install Debian's libosmesa6 (or set MUJOCO_GL=egl)"; \
+	  fi; \
+	fi
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e ".[test]"
+	touch $(STAMP)
+
+clean:
+	rm -rf $(VENV) build *.egg-info

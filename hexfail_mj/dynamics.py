@@ -1,0 +1,91 @@
+r"""Nonlinear equations of motion of the paper (Eq 1-16, expanded as A1-A12).
+
+State :math:`x = (x, y, z, \phi, \theta, \psi, u, v, w, p, q, r)`: position in
+the NED (LVLH) frame, 3-2-1 Euler angles, velocity and angular velocity in the
+FRD body frame. Rotor speeds :math:`\Omega_i \ge 0` in rad/s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .layout import RotorLayout
+from .params import HexParams
+
+__all__ = ["rotor_wrench", "omega_R", "eom", "rotation_b2i", "euler_from_rotation"]
+
+
+def rotor_wrench(omega: np.ndarray, p: HexParams, layout: RotorLayout) -> np.ndarray:
+    """(T_t, M_phi, M_theta, M_psi) of Eq 7 and 12-14 = W-bar Omega^2 [N, N m]."""
+    return layout.mixer(p) @ (np.asarray(omega) ** 2)
+
+
+def omega_R(omega: np.ndarray, layout: RotorLayout) -> float:
+    """Overall propeller speed Omega_R = sum_i (-s_i) Omega_i [rad/s] (Eq 15, 23)."""
+    return float(layout.spin_axis_sign() @ np.asarray(omega))
+
+
+def rotation_b2i(phi: float, theta: float, psi: float) -> np.ndarray:
+    """R_B2I of the 3-2-1 sequence (the matrix of Eq A1-A3)."""
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    return np.array(
+        [
+            [ct * cp, cp * sf * st - cf * sp, sf * sp + cf * cp * st],
+            [ct * sp, cf * cp + sf * st * sp, cf * st * sp - sf * cp],
+            [-st, ct * sf, ct * cf],
+        ]
+    )
+
+
+def euler_from_rotation(R: np.ndarray) -> tuple[float, float, float]:
+    """3-2-1 Euler angles (phi, theta, psi) of R_B2I; psi in (-pi, pi]."""
+    return (
+        math.atan2(R[2, 1], R[2, 2]),
+        -math.asin(max(-1.0, min(1.0, R[2, 0]))),
+        math.atan2(R[1, 0], R[0, 0]),
+    )
+
+
+def eom(
+    x: np.ndarray,
+    u_fm: np.ndarray,
+    p: HexParams,
+    omega_R_rad_s: float = 0.0,
+    omega_R_dot: float = 0.0,
+) -> np.ndarray:
+    r"""Right-hand side f(x, u) of Eq 17, i.e. Eq A1-A12.
+
+    Parameters
+    ----------
+    x : ndarray (12,)
+        Paper state.
+    u_fm : ndarray (4,)
+        (T_t, M_phi, M_theta, M_psi) produced by the rotors (Eq 19-22).
+    omega_R_rad_s, omega_R_dot : float
+        Omega_R and its time derivative, for the gyroscopic torque (Eq 15)
+        and the yaw counter torque (Eq 16).
+    """
+    _, _, _, phi, theta, psi, u, v, w, pr, q, r = x
+    T, Mphi, Mtheta, Mpsi = u_fm
+    R = rotation_b2i(phi, theta, psi)
+    sf, cf = math.sin(phi), math.cos(phi)
+    st, ct = math.sin(theta), math.cos(theta)
+    V = math.sqrt(u * u + v * v + w * w)
+    m, g = p.m, p.g
+    out = np.empty(12)
+    out[0:3] = R @ np.array([u, v, w])  # A1-A3
+    out[3] = pr + (sf * q + cf * r) * st / ct  # A4
+    out[4] = cf * q - sf * r  # A5
+    out[5] = (sf * q + cf * r) / ct  # A6
+    out[6] = v * r - q * w - g * st - (p.K_T + p.K_D * V) / m * u  # A7
+    out[7] = pr * w - r * u + g * sf * ct - (p.K_T + p.K_D * V) / m * v  # A8
+    out[8] = q * u - pr * v + g * cf * ct - T / m - p.K_D * V / m * w  # A9
+    Jr = p.J_r
+    out[9] = (p.Iyy - p.Izz) / p.Ixx * q * r + (Mphi - Jr * q * omega_R_rad_s) / p.Ixx  # A10
+    out[10] = (p.Izz - p.Ixx) / p.Iyy * pr * r + (Mtheta + Jr * pr * omega_R_rad_s) / p.Iyy  # A11
+    out[11] = (p.Ixx - p.Iyy) / p.Izz * pr * q + (Mpsi - Jr * omega_R_dot) / p.Izz  # A12
+    return out

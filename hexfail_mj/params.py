@@ -1,0 +1,123 @@
+"""Physical parameters of the hexacopter (Table 1 of the paper, plus what it lacks).
+
+Everything the physics needs lives in one frozen dataclass, :class:`HexParams`.
+Units are SI throughout; rotor speeds are in rad/s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+__all__ = ["HexParams", "PAPER"]
+
+
+@dataclasses.dataclass(frozen=True)
+class HexParams:
+    """Physical parameters of the hexacopter.
+
+    Attributes
+    ----------
+    m : float
+        Mass [kg]. Table 1.
+    g : float
+        Gravitational acceleration [m/s^2]. Table 1.
+    Ixx, Iyy, Izz : float
+        Principal moments of inertia about the body axes through the CM
+        [kg m^2]. Table 1. Note Izz = 1.3e-2 > Ixx + Iyy = 1.0252e-2: this
+        violates the triangle inequality of a rigid body, see
+        ``docs/errata.md`` (E1) and :func:`hexfail_mj.model.load_model`.
+    l : float
+        Distance of every rotor from the CM [m]. Table 1.
+    b : float
+        Thrust factor, T_i = b Omega_i^2 [N s^2 / rad^2]. Table 1 (printed
+        unit N/rad^2, errata E2).
+    d : float
+        Drag (yaw reaction) factor, Q_i = d Omega_i^2 [N m s^2 / rad^2].
+        Table 1.
+    K_T : float
+        Rotor drag coefficient of Eq 8, D_r = -K_T (u, v, 0) [N s / m].
+        Table 1 (printed unit N/s^2, errata E2).
+    K_D : float
+        Air resistance coefficient of Eq 9, D_a = -K_D |V| V [N s^2 / m^2].
+        Table 1 (printed unit N m/s^2, errata E2).
+    J_r : float
+        Rotational inertia of one propeller with the motor's rotor about its
+        spin axis [kg m^2], used in the gyroscopic torque (Eq 15) and the
+        yaw counter torque (Eq 16). **Not in Table 1.** Default 3.357e-5, the
+        rotor inertia of Luukkonen (2011), "Modelling and control of
+        quadcopter", the model whose drag factor 1.140e-7 Table 1 uses for d.
+        Set 0 to recover the paper's linear analysis exactly (Appendix A
+        drops both J_r terms).
+    omega_max : float
+        Upper rotor speed limit [rad/s]; ``math.inf`` means unlimited, as in
+        the paper. Default 1000 rad/s (about 9550 rpm, 29.8 N per rotor,
+        thrust-to-weight 7.6 for six rotors): enough for every trim the paper
+        uses (the fastest, Case 3's rotor 2, is 562 rad/s). Not in the paper.
+    motor_tau_s : float
+        First-order motor time constant [s], Omega' = (Omega_cmd - Omega)/tau.
+        0 means rotors follow their command at once, as in the paper.
+    """
+
+    m: float = 2.4
+    g: float = 9.81
+    Ixx: float = 5.126e-3
+    Iyy: float = 5.126e-3
+    Izz: float = 1.3e-2
+    l: float = 0.5
+    b: float = 2.98e-5
+    d: float = 1.140e-7
+    K_T: float = 3.13e-5
+    K_D: float = 7.5e-3
+    J_r: float = 3.357e-5
+    omega_max: float = 1000.0
+    motor_tau_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        positive = ("m", "g", "Ixx", "Iyy", "Izz", "l", "b", "d", "omega_max")
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and value > 0 and not math.isnan(value)):
+                raise ValueError(f"HexParams.{name} must be a positive number, got {value!r}")
+        for name in ("K_T", "K_D", "J_r", "motor_tau_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and value >= 0 and math.isfinite(value)):
+                raise ValueError(f"HexParams.{name} must be a finite number >= 0, got {value!r}")
+
+    @property
+    def weight(self) -> float:
+        """Weight m g [N]; the total thrust of any hover trim (Eq 27)."""
+        return self.m * self.g
+
+    @property
+    def inertia(self) -> tuple[float, float, float]:
+        """Diagonal of the inertia tensor (Ixx, Iyy, Izz) [kg m^2]."""
+        return (self.Ixx, self.Iyy, self.Izz)
+
+    @property
+    def yaw_per_thrust(self) -> float:
+        """d / b [m]: yaw reaction torque per newton of rotor thrust."""
+        return self.d / self.b
+
+    @property
+    def thrust_max(self) -> float:
+        """Largest thrust of one rotor, b omega_max^2 [N] (inf if unlimited)."""
+        return self.b * self.omega_max**2
+
+    def hover_speed(self, n_working: int = 6) -> float:
+        r"""Rotor speed [rad/s] when ``n_working`` equal rotors carry the weight.
+
+        Omega = sqrt(m g / (n b)); the paper's variable is its square root,
+        :math:`\bar\Omega_r = \sqrt[4]{m g / (n b)}` (Section 4.2.1, 4.3.1).
+        """
+        if n_working < 1:
+            raise ValueError("n_working must be >= 1")
+        return math.sqrt(self.weight / (n_working * self.b))
+
+    def replace(self, **changes: float) -> HexParams:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+
+#: The parameters of Table 1 with this project's documented defaults.
+PAPER = HexParams()

@@ -1,0 +1,156 @@
+r"""Simulations of the paper's equations (Section 5): linear and nonlinear.
+
+* :func:`simulate_linear`: :math:`\Delta\dot x = A\Delta x + B W_k R_a M \Delta u_c`,
+  :math:`\Delta u_c = -K\Delta x` (Eq 35), exactly as Sections 5.2-5.6.
+* :func:`simulate_nonlinear`: the EOM A1-A12 with the nominal controls added
+  and rotor speeds clipped at zero (Section 5.7, Figure 25), the controller of
+  :mod:`hexfail_mj.controller` evaluated continuously (``control_rate_hz=None``)
+  or held over control periods (zero-order hold, as a flight computer and the
+  MuJoCo flight do).
+
+The yaw counter torque -J_r dOmega_R/dt (Eq 16): with a continuous controller
+dOmega_R/dt follows from the chain rule through the control law (solved
+exactly for its own dependence on r); with a held controller the rotor speeds
+step at each update and the torque is -J_r (jump of Omega_R) / period, spread
+over the following period (the same angular-momentum exchange).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+
+from .controller import Controller
+from .dynamics import eom
+from .layout import PNPNPN, RotorLayout
+from .linear_model import input_matrix, state_matrix
+from .params import HexParams
+
+__all__ = ["PAPER_X0", "EOMRecord", "simulate_linear", "simulate_nonlinear"]
+
+#: Initial offset of Section 5.1: position (0, 0, 0.1) m, attitude
+#: (0.05, -0.05, 0.1) rad, velocity (0.01, -0.01, 0.1) m/s, rates 0.
+PAPER_X0 = np.array([0, 0, 0.1, 0.05, -0.05, 0.1, 0.01, -0.01, 0.1, 0, 0, 0], dtype=float)
+
+
+@dataclasses.dataclass(frozen=True)
+class EOMRecord:
+    """Time series of a paper-equation simulation.
+
+    t_s (N,), x (N, 12) (Delta x for the linear model), du_c (N, 4) commanded
+    Delta u_FM, du (N, 4) realised Delta u_FM, omega (N, n) rotor speeds [rad/s].
+    """
+
+    t_s: np.ndarray
+    x: np.ndarray
+    du_c: np.ndarray
+    du: np.ndarray
+    omega: np.ndarray
+    kind: str
+
+
+def simulate_linear(
+    ctrl: Controller, p: HexParams, x0=PAPER_X0, t_end_s: float = 10.0, n_points: int = 1001
+) -> EOMRecord:
+    """Linear closed loop of Eq 35 from Delta x(0) = x0 (Sections 5.2-5.6)."""
+    A = state_matrix(p)
+    Bc = input_matrix(p) @ ctrl.allocation.realised
+    Acl = A - Bc @ ctrl.K
+    t = np.linspace(0.0, t_end_s, n_points)
+    step = expm(Acl * (t[1] - t[0]))
+    x = np.empty((n_points, 12))
+    x[0] = x0
+    for k in range(1, n_points):
+        x[k] = step @ x[k - 1]
+    du_c = -x @ ctrl.K.T
+    du = du_c @ ctrl.allocation.realised.T
+    omega = (ctrl.omega_r_bar + x @ ctrl.G.T) ** 2  # Omega_r = trim + R_a M du_c (Figure 4)
+    return EOMRecord(t, x, du_c, du, omega, "linear")
+
+
+def _omega_and_wrench(ctrl: Controller, x, p, layout, alive):
+    omega = ctrl.rotor_speeds(x) * alive
+    return omega, layout.mixer(p) @ (omega * omega)
+
+
+def simulate_nonlinear(
+    ctrl: Controller,
+    p: HexParams,
+    x0=PAPER_X0,
+    t_end_s: float = 10.0,
+    layout: RotorLayout = PNPNPN,
+    control_rate_hz: float | None = None,
+    n_points: int = 1001,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+) -> EOMRecord:
+    """Nonlinear EOM A1-A12 under the controller from x(0) = x_bar + x0.
+
+    The hover point is the controller's setpoint; rotors failed in the trim
+    produce nothing. With ``control_rate_hz`` the controller is sampled and
+    held; then ``t_end_s * control_rate_hz`` should be an integer.
+    """
+    alive = (np.ones(layout.n_rotors) - np.isin(np.arange(layout.n_rotors), ctrl.trim.failed))
+    x_start = np.asarray(x0, dtype=float).copy()
+    x_start[0:3] += ctrl.setpoint[0:3]
+    x_start[5] += ctrl.setpoint[3]
+    spin = layout.spin_axis_sign()
+    t_eval = np.linspace(0.0, t_end_s, n_points)
+
+    if control_rate_hz is None:
+
+        def rhs(_t, x):
+            omega, wrench = _omega_and_wrench(ctrl, x, p, layout, alive)
+            wR = float(spin @ omega)
+            f0 = eom(x, wrench, p, wR, 0.0)
+            if p.J_r == 0.0:
+                return f0
+            # dOmega_R/dt = c . xdot, xdot = f0 - e_r J_r dOmega_R/dt / Izz (exact in r).
+            h = 1e-7
+            wR_plus = float(spin @ _omega_and_wrench(ctrl, x + h * f0, p, layout, alive)[0])
+            wR_minus = float(spin @ _omega_and_wrench(ctrl, x - h * f0, p, layout, alive)[0])
+            c_f0 = (wR_plus - wR_minus) / (2 * h)
+            e_r = np.zeros(12)
+            e_r[11] = h
+            c_r = (
+                float(spin @ _omega_and_wrench(ctrl, x + e_r, p, layout, alive)[0])
+                - float(spin @ _omega_and_wrench(ctrl, x - e_r, p, layout, alive)[0])
+            ) / (2 * h)
+            wR_dot = c_f0 / (1.0 + c_r * p.J_r / p.Izz)
+            return eom(x, wrench, p, wR, wR_dot)
+
+        sol = solve_ivp(rhs, (0.0, t_end_s), x_start, t_eval=t_eval, rtol=rtol, atol=atol, method="DOP853")
+        if not sol.success:
+            raise RuntimeError(f"EOM integration failed: {sol.message}")
+        t, X = sol.t, sol.y.T
+    else:
+        period = 1.0 / control_rate_hz
+        n_steps = int(round(t_end_s * control_rate_hz))
+        X_list, t_list = [x_start], [0.0]
+        x = x_start
+        wR_prev = float(spin @ _omega_and_wrench(ctrl, x, p, layout, alive)[0])
+        for k in range(n_steps):
+            omega, wrench = _omega_and_wrench(ctrl, x, p, layout, alive)
+            wR = float(spin @ omega)
+            wR_dot = (wR - wR_prev) / period if k > 0 else 0.0
+            wR_prev = wR
+            sol = solve_ivp(
+                lambda _t, y, u=wrench, a=wR, a_dot=wR_dot: eom(y, u, p, a, a_dot),
+                (k * period, (k + 1) * period),
+                x,
+                rtol=rtol,
+                atol=atol,
+                method="DOP853",
+            )
+            x = sol.y[:, -1]
+            X_list.append(x)
+            t_list.append((k + 1) * period)
+        t, X = np.array(t_list), np.array(X_list)
+    du_c = np.array([ctrl.commanded_wrench(xk) for xk in X])
+    omega = np.array([ctrl.rotor_speeds(xk) * alive for xk in X])
+    wrench = (omega**2) @ layout.mixer(p).T
+    du = wrench - layout.mixer(p) @ ctrl.trim.omega_sq
+    return EOMRecord(t, X, du_c, du, omega, "nonlinear")

@@ -1,0 +1,227 @@
+r"""Hover re-trim after motor failures (Eq 24-29).
+
+A hover trim is a vector of squared rotor speeds
+:math:`t_i = \bar\Omega_i^2 = \bar\Omega_{r,i}^4 \ge 0` with :math:`t_i = 0` for
+every failed rotor, such that :math:`\bar W_1 t = m g` (Eq 27) and the moments
+vanish: :math:`t \in \mathcal N(\bar W_2)` (Eq 26, 28). When no such trim
+exists, or the one that exists leaves thrust/roll/pitch rank-deficient, the
+yaw row is released (:math:`\bar W_2'`, Eq 29) and the trim leaves a residual
+yaw torque.
+
+There are infinitely many trims in general. The rule used here, which
+reproduces every trim the paper picks (Sections 4.2-4.7), is a linear
+program:
+
+1. A rotor is *forced off* when every trim gives it zero thrust (motor 4 after
+   motor 1 fails, Case 1: the paper's advice to switch off the opposite motor).
+2. Among all trims, take the one that maximises the smallest thrust of the
+   rotors that are neither failed nor forced off. Ties (a flat optimum) are
+   broken by the least-squares trim on that optimal face, which is unique.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable
+
+import numpy as np
+from scipy.optimize import linprog
+
+from .layout import PNPNPN, RotorLayout
+from .params import HexParams
+from .transformation import authority_rank, authority_scale, linear_transformation
+
+__all__ = ["Trim", "find_trim", "NoHoverTrimError", "failure_mask"]
+
+
+class NoHoverTrimError(ValueError):
+    """No non-negative rotor speeds hover the vehicle, even with yaw released."""
+
+
+def failure_mask(failed: Iterable[int], n: int = 6) -> np.ndarray:
+    """Diagonal of R_a (Section 2.4.2): 1 for a working rotor, 0 for a failed one.
+
+    ``failed`` holds 0-based rotor indices.
+    """
+    ra = np.ones(n)
+    for i in failed:
+        if not 0 <= i < n:
+            raise ValueError(f"rotor index {i} out of range 0..{n - 1}")
+        ra[i] = 0.0
+    return ra
+
+
+@dataclasses.dataclass(frozen=True)
+class Trim:
+    """A hover trim.
+
+    Attributes
+    ----------
+    failed : tuple of int
+        0-based failed rotors.
+    omega_sq : ndarray (n,)
+        Squared rotor speeds t_i = Omega_i^2 [rad^2/s^2] (Eq 24's vector).
+    yaw : str
+        ``"balanced"`` (Eq 28) or ``"released"`` (Eq 29).
+    residual_yaw_torque : float
+        Yaw torque M_psi the trim leaves [N m], along the body k axis (down).
+    forced_off : tuple of int
+        Working rotors that every trim of this kind leaves at zero.
+    """
+
+    failed: tuple[int, ...]
+    omega_sq: np.ndarray
+    yaw: str
+    residual_yaw_torque: float
+    forced_off: tuple[int, ...]
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Rotor speeds Omega_i [rad/s]."""
+        return np.sqrt(self.omega_sq)
+
+    @property
+    def omega_r(self) -> np.ndarray:
+        r"""The paper's control variable :math:`\bar\Omega_{r,i} = \Omega_i^{1/2}` (Eq 18)."""
+        return self.omega_sq**0.25
+
+    @property
+    def active(self) -> np.ndarray:
+        """Boolean mask of rotors that spin in this trim."""
+        return self.omega_sq > 0.0
+
+    def thrusts(self, p: HexParams) -> np.ndarray:
+        """Rotor thrusts b Omega_i^2 [N]."""
+        return p.b * self.omega_sq
+
+
+def _solve(W: np.ndarray, rhs: np.ndarray, zero: np.ndarray) -> np.ndarray | None:
+    """Max-min LP of the module docstring; None when infeasible."""
+    n = W.shape[1]
+    scale = np.abs(W).max(axis=1, keepdims=True)
+    Wn, rn = W / scale, rhs / scale[:, 0]
+    tmax = rn[0] / Wn[0].mean() if Wn[0].mean() > 0 else 1.0  # total thrust / b
+    bounds = [(0.0, 0.0) if z else (0.0, None) for z in zero]
+
+    def lp(c, A_ub=None, b_ub=None, A_eq=Wn, b_eq=rn, bnds=bounds):
+        return linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bnds, method="highs")
+
+    res = lp(np.zeros(n))
+    if res.status != 0:
+        return None
+    # 1. rotors forced off: the largest thrust each can get is zero.
+    forced = zero.copy()
+    for j in np.flatnonzero(~zero):
+        c = np.zeros(n)
+        c[j] = -1.0
+        r = lp(c)
+        if r.status == 0 and -r.fun <= 1e-9 * tmax:
+            forced[j] = True
+    free = np.flatnonzero(~forced)
+    bounds = [(0.0, 0.0) if z else (0.0, None) for z in forced]
+    # 2. maximise s subject to t_j >= s for the free rotors; variables (t, s).
+    A_eq = np.hstack([Wn, np.zeros((Wn.shape[0], 1))])
+    A_ub = np.zeros((free.size, n + 1))
+    A_ub[np.arange(free.size), free] = -1.0
+    A_ub[:, -1] = 1.0
+    c = np.zeros(n + 1)
+    c[-1] = -1.0
+    r = lp(c, A_ub, np.zeros(free.size), A_eq, rn, bounds + [(0.0, None)])
+    if r.status != 0:
+        return None
+    s_opt = r.x[-1]
+    return _min_norm_on_face(Wn, rn, forced, s_opt, r.x[:n])
+
+
+def _min_norm_on_face(W, rhs, forced, s_opt, t0):
+    """Tie-break: minimum-norm t with W t = rhs, t_j >= s_opt (free j), t_j = 0 (forced).
+
+    The optimal face of the max-min LP may be a segment or polygon; its
+    minimum-norm point is unique (strictly convex objective on a convex set).
+    """
+    from scipy.optimize import minimize
+
+    lb = np.where(~forced, s_opt * (1 - 1e-12), 0.0)
+    ub = np.where(~forced, np.inf, 0.0)
+    res = minimize(
+        lambda t: 0.5 * t @ t,
+        t0,
+        jac=lambda t: t,
+        constraints=[{"type": "eq", "fun": lambda t: W @ t - rhs, "jac": lambda t: W}],
+        bounds=list(zip(lb, ub, strict=True)),
+        method="SLSQP",
+        options={"ftol": 1e-15, "maxiter": 200},
+    )
+    t = res.x if res.success else t0
+    return np.where(forced, 0.0, np.maximum(t, 0.0))
+
+
+def find_trim(
+    failed: Iterable[int],
+    p: HexParams,
+    layout: RotorLayout = PNPNPN,
+    allow_yaw_release: bool = True,
+) -> Trim:
+    """Hover trim for a set of failed rotors (Section 2.4.2, Eq 24-29).
+
+    Parameters
+    ----------
+    failed : iterable of int
+        0-based indices of the failed rotors.
+    p : HexParams
+        Vehicle parameters.
+    layout : RotorLayout
+        Rotor arrangement; the paper's PNPNPN by default.
+    allow_yaw_release : bool
+        If False, only the yaw-balanced trim (Eq 28) is tried.
+
+    Returns
+    -------
+    Trim
+        Balanced when a non-negative balanced trim exists whose linearised
+        thrust/roll/pitch map W_k1 (Eq 39) keeps rank 3 (judged by
+        :func:`hexfail_mj.transformation.authority_rank`); otherwise the
+        yaw-released trim.
+
+    Raises
+    ------
+    NoHoverTrimError
+        Neither trim exists with non-negative rotor speeds (Case 7).
+    """
+    failed = tuple(sorted(set(int(i) for i in failed)))
+    n = layout.n_rotors
+    zero = failure_mask(failed, n) == 0.0
+    W = layout.mixer(p)
+    rhs = np.array([p.weight, 0.0, 0.0, 0.0])
+
+    balanced = _solve(W, rhs, zero)
+    if balanced is not None:
+        trim = _make(failed, balanced, "balanced", W, zero)
+        Wk = linear_transformation(trim.omega_r, ~zero, p, layout)
+        if authority_rank(Wk[:3], authority_scale(p, layout)) == 3 or not allow_yaw_release:
+            return trim
+    elif not allow_yaw_release:
+        raise NoHoverTrimError(f"no yaw-balanced hover trim with rotors {_one(failed)} failed")
+    released = _solve(W[:3], rhs[:3], zero)
+    if released is None:
+        raise NoHoverTrimError(
+            f"no hover trim with rotors {_one(failed)} failed, even with yaw released"
+        )
+    return _make(failed, released, "released", W, zero)
+
+
+def _one(failed: tuple[int, ...]) -> str:
+    return ",".join(str(i + 1) for i in failed) or "none"
+
+
+def _make(failed, t, yaw, W, zero) -> Trim:
+    t = np.asarray(t, dtype=float)
+    t[np.abs(t) < 1e-9 * t.max()] = 0.0
+    forced = tuple(int(i) for i in np.flatnonzero((t == 0.0) & ~zero))
+    return Trim(
+        failed=failed,
+        omega_sq=t,
+        yaw=yaw,
+        residual_yaw_torque=float(W[3] @ t),
+        forced_off=forced,
+    )

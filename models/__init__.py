@@ -1,0 +1,1 @@
+"""MJCF models of hexfail_mj (installed as the package hexfail_mj.models)."""
