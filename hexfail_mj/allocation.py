@@ -66,6 +66,13 @@ class Allocation:
     rank_wk: int
     authority: np.ndarray
 
+    def __post_init__(self) -> None:
+        # round-off of the SVD (1e-16 relative) to exact zeros, so that the
+        # structural zeros of Appendix B are zeros here too
+        big = np.abs(self.M).max()
+        if big > 0:
+            self.M[np.abs(self.M) < 1e-12 * big] = 0.0
+
     @property
     def realised(self) -> np.ndarray:
         """W_k M: the map from commanded to produced u_FM (Eq 36, 41)."""

@@ -18,6 +18,9 @@ __all__ = [
     "ctrb_rank",
     "controllable_subspace",
     "uncontrollable_modes",
+    "uncontrollable_directions",
+    "pbh_deficiency",
+    "controllable_initial_condition",
     "is_stabilizable",
     "in_subspace",
 ]
@@ -55,26 +58,68 @@ def in_subspace(basis: np.ndarray, v: np.ndarray, atol: float = 1e-9) -> bool:
     return bool(np.linalg.norm(resid) <= atol * max(1.0, np.linalg.norm(v)))
 
 
-def uncontrollable_modes(A: np.ndarray, B: np.ndarray, rtol: float = CTRB_RTOL) -> np.ndarray:
-    """Eigenvalues of A that fail the PBH test rank [lambda I - A | B] = n (Eq 44).
-
-    Repeated eigenvalues are listed once per missing rank.
-    """
+def pbh_deficiency(A: np.ndarray, B: np.ndarray, lam: complex, rtol: float = 1e-10) -> int:
+    """n - rank [lambda I - A | B] (Eq 44): > 0 iff the mode lambda is uncontrollable."""
     n = A.shape[0]
-    eig = np.linalg.eigvals(A)
-    out = []
-    seen: list[complex] = []
-    scale = max(np.abs(A).max(), np.abs(B).max(), 1.0)
-    for lam in eig:
-        if any(abs(lam - s) <= 1e-9 * scale for s in seen):
-            continue
-        seen.append(lam)
-        deficit = n - _rank(np.hstack([lam * np.eye(n) - A, B]) / scale, rtol)
-        out.extend([lam] * deficit)
-    return np.array(out)
+    return n - _rank(np.hstack([lam * np.eye(n) - A, B]), rtol)
+
+
+def uncontrollable_modes(A: np.ndarray, B: np.ndarray, rtol: float = CTRB_RTOL) -> np.ndarray:
+    """Eigenvalues of the uncontrollable part of A (Kalman decomposition).
+
+    R(U) is A-invariant; with N an orthonormal basis of its orthogonal
+    complement, the uncontrollable modes are the eigenvalues of N^T A N.
+    This agrees with the PBH test (:func:`pbh_deficiency`) and, unlike a scan
+    of eig(A), does not confuse a controllable eigenvalue that lies close to
+    an uncontrollable one (Case 1: -K_T/m = -1.3e-5 next to 0).
+    """
+    basis = controllable_subspace(A, B, rtol)
+    if basis.shape[1] == A.shape[0]:
+        return np.array([])
+    N = scipy.linalg.null_space(basis.T)
+    return np.sort_complex(np.linalg.eigvals(N.T @ A @ N))
+
+
+def uncontrollable_directions(A: np.ndarray, B: np.ndarray, rtol: float = CTRB_RTOL) -> np.ndarray:
+    """Basis (k x n rows) of the orthogonal complement of R(U), in reduced form.
+
+    Rows are scaled so that k pivot coordinates (chosen by pivoted QR) form
+    the identity, which makes them comparable with the paper's vectors.
+    """
+    basis = controllable_subspace(A, B, rtol)
+    N = scipy.linalg.null_space(basis.T)
+    if N.shape[1] == 0:
+        return np.zeros((0, A.shape[0]))
+    _, _, piv = scipy.linalg.qr(N.T, pivoting=True)
+    k = N.shape[1]
+    R = (N @ np.linalg.inv(N[np.sort(piv[:k]), :])).T
+    R[np.abs(R) < 1e-12] = 0.0
+    return R
 
 
 def is_stabilizable(A: np.ndarray, B: np.ndarray) -> bool:
     """Every uncontrollable mode strictly stable (PBH, Section 4.3.3)."""
     modes = uncontrollable_modes(A, B)
     return bool(np.all(np.real(modes) < 0))
+
+
+def controllable_initial_condition(
+    x0: np.ndarray, A: np.ndarray, B: np.ndarray, free: tuple[int, ...] = (5, 11)
+) -> np.ndarray:
+    """x0 with the ``free`` coordinates changed so that it lies in R(U).
+
+    Sections 5.3.2 and 5.6.2: keep every coordinate but psi and r (indices 5
+    and 11) and choose those from the controllable subspace (Eq 45, 47).
+    """
+    N = scipy.linalg.null_space(controllable_subspace(A, B).T)  # complement basis, n x k
+    x = np.array(x0, dtype=float)
+    if N.shape[1] == 0:
+        return x
+    free = list(free)
+    fixed = [i for i in range(x.size) if i not in free]
+    # N^T x = 0  ->  N_free^T x_free = -N_fixed^T x_fixed
+    sol, *_ = np.linalg.lstsq(N[free].T, -N[fixed].T @ x[fixed], rcond=None)
+    x[free] = sol
+    if np.linalg.norm(N.T @ x) > 1e-9 * max(1.0, np.linalg.norm(x)):
+        raise ValueError("the free coordinates cannot bring x0 into the controllable subspace")
+    return x

@@ -104,8 +104,7 @@ class FlightConfig:
         ratio = 1.0 / (self.control_rate_hz * self.timestep_s)
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise FlightConfigError(
-                f"control rate {self.control_rate_hz:g} Hz must divide the physics rate "
-                f"{1 / self.timestep_s:g} Hz"
+                f"control rate {self.control_rate_hz:g} Hz must divide the physics rate {1 / self.timestep_s:g} Hz"
             )
         if len(set(self.failed)) != len(self.failed) or any(not 0 <= i < n for i in self.failed):
             raise FlightConfigError(f"failed rotors must be distinct indices 0..{n - 1}")
@@ -171,9 +170,7 @@ def _controllers(cfg: FlightConfig, K: np.ndarray, setpoint) -> tuple[Controller
     healthy = make_controller((), p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame)
     if not cfg.failed:
         return healthy, healthy
-    failed = make_controller(
-        cfg.failed, p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame, best_effort=True
-    )
+    failed = make_controller(cfg.failed, p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame, best_effort=True)
     return healthy, failed
 
 
@@ -240,6 +237,11 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     wR_prev = None
     wR_dot = 0.0
     omega = np.zeros(n)
+    lag = math.exp(-dt / p.motor_tau_s) if p.motor_tau_s > 0 else None
+    omega_lim = math.sqrt(p.thrust_max / b) if math.isfinite(p.thrust_max) else math.inf
+    if lag is not None:  # rotors start at the healthy trim speeds
+        omega = healthy.omega_r_bar**2
+        omega_cmd = omega.copy()
     end_reason = "duration"
     k_rec = 0
     atan2, asin, cos, sin, sqrt = math.atan2, math.asin, math.cos, math.sin, math.sqrt
@@ -292,12 +294,13 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
             sat = bool(((wr < 0.0) | (wr > wr_max))[spinning].any())
             np.clip(wr, 0.0, wr_max, out=wr)
             omega_cmd = wr * wr
-            ctrl[:] = b * omega_cmd * omega_cmd
-            thrust = np.minimum(np.maximum(ctrl, lo), hi)
-            omega = np.sqrt(thrust / b) * alive
-            wR = float(spin_axis @ omega)
-            wR_dot = 0.0 if wR_prev is None else (wR - wR_prev) / period
-            wR_prev = wR
+            if lag is None:
+                ctrl[:] = b * omega_cmd * omega_cmd
+                thrust = np.minimum(np.maximum(ctrl, lo), hi)
+                omega = np.sqrt(thrust / b) * alive
+                wR = float(spin_axis @ omega)
+                wR_dot = 0.0 if wR_prev is None else (wR - wR_prev) / period
+                wR_prev = wR
             if k_rec < n_rec:
                 t_rec[k_rec] = k * dt
                 x_rec[k_rec] = (qpos[0], -qpos[1], -qpos[2], phi, theta, psi, bu, bv, bw, pr, qr, rr)
@@ -306,10 +309,18 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
                 w_rec[k_rec] = omega
                 sat_rec[k_rec] = sat
                 k_rec += 1
-        elif k == kill_step:
+        elif k == kill_step and lag is None:
             thrust = np.minimum(np.maximum(ctrl, lo), hi)
             omega = np.sqrt(thrust / b) * alive
             wR_prev = float(spin_axis @ omega)
+        if lag is not None:
+            # first-order motors, exact over one step; speed limits as the actuators'
+            target = np.minimum(omega_cmd, omega_lim) * alive
+            omega_dot = (target - omega) / p.motor_tau_s
+            omega = target + (omega - target) * lag
+            omega *= alive
+            ctrl[:] = b * omega * omega
+            wR_dot = float(spin_axis @ (omega_dot * alive))
         if k == n_steps:
             break
         # --- Eq 8, 9, 15, 16 in the paper's body frame, then to MuJoCo's world ---

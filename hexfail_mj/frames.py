@@ -88,9 +88,7 @@ def paper_state(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
     bu = r00 * vx + r10 * vy + r20 * vz
     bv = r01 * vx + r11 * vy + r21 * vz
     bw = r02 * vx + r12 * vy + r22 * vz
-    return np.array(
-        [qpos[0], -qpos[1], -qpos[2], phi, theta, psi, bu, -bv, -bw, qvel[3], -qvel[4], -qvel[5]]
-    )
+    return np.array([qpos[0], -qpos[1], -qpos[2], phi, theta, psi, bu, -bv, -bw, qvel[3], -qvel[4], -qvel[5]])
 
 
 def mujoco_state(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

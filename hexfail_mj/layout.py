@@ -59,7 +59,9 @@ class RotorLayout:
     def positions(self, arm_m: float) -> np.ndarray:
         """Rotor positions (n, 3) in FRD body coordinates [m] (z = 0)."""
         a = np.asarray(self.angles_rad)
-        return np.column_stack([arm_m * np.cos(a), arm_m * np.sin(a), np.zeros_like(a)])
+        pos = np.column_stack([arm_m * np.cos(a), arm_m * np.sin(a), np.zeros_like(a)])
+        pos[np.abs(pos) < 1e-12 * arm_m] = 0.0  # cos(90 deg) is 6e-17, not 0
+        return pos
 
     def spin_axis_sign(self) -> np.ndarray:
         """Sign of each rotor's angular velocity along k (down).
@@ -92,8 +94,7 @@ class RotorLayout:
         s = np.linalg.svd(W / np.abs(W).max(axis=1, keepdims=True), compute_uv=False)
         if s[-1] <= rtol * s[0]:
             raise MixerError(
-                f"layout {self.name}: the healthy mixer has rank < 4 "
-                "(thrust, roll, pitch and yaw are not independent)"
+                f"layout {self.name}: the healthy mixer has rank < 4 (thrust, roll, pitch and yaw are not independent)"
             )
 
     def images(self) -> list[tuple[tuple[int, ...], int]]:

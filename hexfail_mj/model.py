@@ -36,14 +36,10 @@ def model_dir() -> Path:
 
 def rotor_ids(model: mujoco.MjModel, n: int = 6) -> np.ndarray:
     """Actuator ids of rotor1..rotorN (0-based rotor i is actuator ``rotor{i+1}``)."""
-    return np.array(
-        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"rotor{i + 1}") for i in range(n)]
-    )
+    return np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"rotor{i + 1}") for i in range(n)])
 
 
-def load_model(
-    p: HexParams | None = None, layout: RotorLayout = PNPNPN, scene: bool = True
-) -> mujoco.MjModel:
+def load_model(p: HexParams | None = None, layout: RotorLayout = PNPNPN, scene: bool = True) -> mujoco.MjModel:
     """Compiled model of the vehicle with parameters ``p`` (Table 1 by default)."""
     p = p or HexParams()
     path = model_dir() / ("scene.xml" if scene else "hexacopter.xml")

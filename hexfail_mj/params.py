@@ -43,12 +43,18 @@ class HexParams:
         Table 1 (printed unit N m/s^2, errata E2).
     J_r : float
         Rotational inertia of one propeller with the motor's rotor about its
-        spin axis [kg m^2], used in the gyroscopic torque (Eq 15) and the
-        yaw counter torque (Eq 16). **Not in Table 1.** Default 3.357e-5, the
-        rotor inertia of Luukkonen (2011), "Modelling and control of
-        quadcopter", the model whose drag factor 1.140e-7 Table 1 uses for d.
-        Set 0 to recover the paper's linear analysis exactly (Appendix A
-        drops both J_r terms).
+        spin axis [kg m^2], in the gyroscopic torque (Eq 15) and the yaw
+        counter torque (Eq 16). **Not in Table 1.** Default 0, which is what
+        the paper's own analysis uses: Appendix A drops both J_r terms, and
+        every balanced trim has Omega_R = 0. A realistic value for this size
+        is 3.357e-5 (the rotor inertia of Luukkonen 2011, the model whose drag
+        factor 1.140e-7 Table 1 uses for d). With the paper's small d the
+        reaction to rotor acceleration then outweighs the drag torque:
+        dM_yc = J_r / (2 d Omega) * dM_psi/dt with J_r / (2 d Omega) = 0.41 s
+        at hover, and the sampled yaw loop of the paper's controller is
+        unstable with instantaneous rotors (a root at z = -31.7 at 1 kHz).
+        Use it together with ``motor_tau_s`` >= 0.02 s, which flies
+        (docs/method.md, tests/test_flight.py::test_rotor_inertia_needs_motor_lag).
     omega_max : float
         Upper rotor speed limit [rad/s]; ``math.inf`` means unlimited, as in
         the paper. Default 1000 rad/s (about 9550 rpm, 29.8 N per rotor,
@@ -69,7 +75,7 @@ class HexParams:
     d: float = 1.140e-7
     K_T: float = 3.13e-5
     K_D: float = 7.5e-3
-    J_r: float = 3.357e-5
+    J_r: float = 0.0
     omega_max: float = 1000.0
     motor_tau_s: float = 0.0
 

@@ -93,7 +93,7 @@ def simulate_nonlinear(
     produce nothing. With ``control_rate_hz`` the controller is sampled and
     held; then ``t_end_s * control_rate_hz`` should be an integer.
     """
-    alive = (np.ones(layout.n_rotors) - np.isin(np.arange(layout.n_rotors), ctrl.trim.failed))
+    alive = np.ones(layout.n_rotors) - np.isin(np.arange(layout.n_rotors), ctrl.trim.failed)
     x_start = np.asarray(x0, dtype=float).copy()
     x_start[0:3] += ctrl.setpoint[0:3]
     x_start[5] += ctrl.setpoint[3]

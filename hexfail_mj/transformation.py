@@ -28,9 +28,7 @@ __all__ = ["AUTHORITY_TOL", "linear_transformation", "authority_scale", "authori
 AUTHORITY_TOL = 0.1
 
 
-def linear_transformation(
-    omega_r: np.ndarray, ra: np.ndarray, p: HexParams, layout: RotorLayout
-) -> np.ndarray:
+def linear_transformation(omega_r: np.ndarray, ra: np.ndarray, p: HexParams, layout: RotorLayout) -> np.ndarray:
     r"""W_k = 4 W-bar R_a diag(Omega_r^3) (Eq 31), a 4 x n matrix.
 
     Parameters

@@ -14,6 +14,11 @@ program:
 
 1. A rotor is *forced off* when every trim gives it zero thrust (motor 4 after
    motor 1 fails, Case 1: the paper's advice to switch off the opposite motor).
+   Exactly zero (up to LP round-off, 1e-9 of the total): with an arm bent by
+   a degree, motor 4 can carry a few percent in a balanced trim, and that
+   uneven balanced trim is kept -- it hovers without spinning, which a
+   yaw-released trim would not; the weak yaw direction it leaves is then
+   refused by the allocation (Eq 40), not inverted.
 2. Among all trims, take the one that maximises the smallest thrust of the
    rotors that are neither failed nor forced off. Ties (a flat optimum) are
    broken by the least-squares trim on that optimal face, which is unique.
@@ -100,37 +105,38 @@ def _solve(W: np.ndarray, rhs: np.ndarray, zero: np.ndarray) -> np.ndarray | Non
     n = W.shape[1]
     scale = np.abs(W).max(axis=1, keepdims=True)
     Wn, rn = W / scale, rhs / scale[:, 0]
-    tmax = rn[0] / Wn[0].mean() if Wn[0].mean() > 0 else 1.0  # total thrust / b
-    bounds = [(0.0, 0.0) if z else (0.0, None) for z in zero]
+    t_total = rn[0] / max(Wn[0].mean(), 1e-300)  # sum of t, for the zero threshold
 
-    def lp(c, A_ub=None, b_ub=None, A_eq=Wn, b_eq=rn, bnds=bounds):
-        return linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bnds, method="highs")
+    def maxmin(forced: np.ndarray):
+        """max s  s.t.  W t = rhs, t >= 0, t_j = 0 (forced), t_j >= s (others)."""
+        free = np.flatnonzero(~forced)
+        A_eq = np.hstack([Wn, np.zeros((Wn.shape[0], 1))])
+        A_ub = np.zeros((free.size, n + 1))
+        A_ub[np.arange(free.size), free] = -1.0
+        A_ub[:, -1] = 1.0
+        c = np.zeros(n + 1)
+        c[-1] = -1.0
+        bounds = [(0.0, 0.0) if z else (0.0, None) for z in forced] + [(0.0, None)]
+        r = linprog(c, A_ub=A_ub, b_ub=np.zeros(free.size), A_eq=A_eq, b_eq=rn, bounds=bounds, method="highs")
+        return r if r.status == 0 else None
 
-    res = lp(np.zeros(n))
-    if res.status != 0:
+    r = maxmin(zero)
+    if r is None:
         return None
-    # 1. rotors forced off: the largest thrust each can get is zero.
     forced = zero.copy()
-    for j in np.flatnonzero(~zero):
-        c = np.zeros(n)
-        c[j] = -1.0
-        r = lp(c)
-        if r.status == 0 and -r.fun <= 1e-9 * tmax:
-            forced[j] = True
-    free = np.flatnonzero(~forced)
-    bounds = [(0.0, 0.0) if z else (0.0, None) for z in forced]
-    # 2. maximise s subject to t_j >= s for the free rotors; variables (t, s).
-    A_eq = np.hstack([Wn, np.zeros((Wn.shape[0], 1))])
-    A_ub = np.zeros((free.size, n + 1))
-    A_ub[np.arange(free.size), free] = -1.0
-    A_ub[:, -1] = 1.0
-    c = np.zeros(n + 1)
-    c[-1] = -1.0
-    r = lp(c, A_ub, np.zeros(free.size), A_eq, rn, bounds + [(0.0, None)])
-    if r.status != 0:
-        return None
-    s_opt = r.x[-1]
-    return _min_norm_on_face(Wn, rn, forced, s_opt, r.x[:n])
+    if r.x[-1] <= 1e-9 * t_total:
+        # some working rotor may be (nearly) zero in every trim: its largest thrust
+        bounds = [(0.0, 0.0) if z else (0.0, None) for z in zero]
+        for j in np.flatnonzero(~zero):
+            c = np.zeros(n)
+            c[j] = -1.0
+            rj = linprog(c, A_eq=Wn, b_eq=rn, bounds=bounds, method="highs")
+            if rj.status == 0 and -rj.fun <= 1e-9 * t_total:
+                forced[j] = True
+        r = maxmin(forced)
+        if r is None:
+            return None
+    return _min_norm_on_face(Wn, rn, forced, r.x[-1], r.x[:n])
 
 
 def _min_norm_on_face(W, rhs, forced, s_opt, t0):
@@ -204,9 +210,7 @@ def find_trim(
         raise NoHoverTrimError(f"no yaw-balanced hover trim with rotors {_one(failed)} failed")
     released = _solve(W[:3], rhs[:3], zero)
     if released is None:
-        raise NoHoverTrimError(
-            f"no hover trim with rotors {_one(failed)} failed, even with yaw released"
-        )
+        raise NoHoverTrimError(f"no hover trim with rotors {_one(failed)} failed, even with yaw released")
     return _make(failed, released, "released", W, zero)
 
 

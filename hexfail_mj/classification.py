@@ -1,0 +1,250 @@
+r"""Classification of failure sets (Sections 4.2-4.8), for all 63 of them.
+
+For a set of failed rotors the analysis chains the paper's steps: re-trim
+(Eq 24-29), allocation (Eq 38/40), the closed-loop input matrix
+B_c = B W_k M (Eq 35) and its controllability. The classes:
+
+* ``"full"``: yaw-balanced trim, Eq 38, (A, B_c) controllable (Case 0);
+* ``"yaw_balanced"``: balanced trim, but yaw allocation lost (Eq 40): the
+  hexacopter hovers with an uncontrolled, non-spinning yaw (Cases 1, 2);
+* ``"yaw_spinning"``: only a yaw-released trim exists; it leaves a residual
+  yaw torque, so the vehicle hovers while spinning up (Cases 3, 5);
+* ``"uncontrollable"``: no trim (Case 7) or no allocation for thrust, roll
+  and pitch (rank W_k1 < 3, Cases 4, 6).
+
+Symmetry classes: two sets are equivalent when a rotation or reflection of
+the hexagon maps one onto the other and maps the mixer onto itself up to a
+global reversal of all spins (:meth:`RotorLayout.images`). Equivalent sets
+have the same classification (a test checks it). Classes are numbered from
+1 by (number of failed rotors, smallest member in 1-based lexicographic order).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from functools import lru_cache
+
+import numpy as np
+
+from .allocation import NoAllocationError, allocate
+from .controllability import ctrb_rank, uncontrollable_modes
+from .layout import PNPNPN, RotorLayout
+from .linear_model import input_matrix, state_matrix
+from .params import HexParams
+from .trim import NoHoverTrimError, find_trim
+
+__all__ = [
+    "CLASSES",
+    "PAPER_CASES",
+    "SetAnalysis",
+    "analyze_set",
+    "analyze_all",
+    "symmetry_classes",
+    "paper_case_of",
+    "all_failure_sets",
+]
+
+CLASSES = ("full", "yaw_balanced", "yaw_spinning", "uncontrollable")
+
+#: The paper's representative sets (0-based): Case 0 healthy, 1 motor 1,
+#: 2 motors 1+4, 3 motors 1+3, 4 motors 1+2, 5 motors 1+3+5, 6 motors
+#: 1+2+4, 7 motors 1+2+3 (Sections 4.2-4.7, Figure 5).
+PAPER_CASES = {
+    0: (),
+    1: (0,),
+    2: (0, 3),
+    3: (0, 2),
+    4: (0, 1),
+    5: (0, 2, 4),
+    6: (0, 1, 3),
+    7: (0, 1, 2),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class SetAnalysis:
+    """The analysis of one failure set (0-based rotors inside)."""
+
+    failed: tuple[int, ...]
+    classification: str
+    reason: str
+    yaw: str | None
+    omega_rad_s: np.ndarray
+    residual_yaw_torque_nm: float
+    forced_off: tuple[int, ...]
+    rank_wk: int | None
+    allocation: str | None
+    M: np.ndarray | None
+    ctrb_rank: int | None
+    uncontrollable_modes: np.ndarray | None
+    controllable_basis: np.ndarray | None
+    uncontrollable_directions: np.ndarray | None
+    symmetry_class: int
+    paper_case: int | None
+
+    def to_json(self) -> dict:
+        """The JSON shape of ``analyze --json`` (motors 1-based, speeds in rad/s)."""
+        return {
+            "failed": [i + 1 for i in self.failed],
+            "trim_rad_s": [float(v) for v in self.omega_rad_s],
+            "yaw": self.yaw,
+            "residual_yaw_torque_nm": float(self.residual_yaw_torque_nm),
+            "forced_off": [i + 1 for i in self.forced_off],
+            "rank_wk": self.rank_wk,
+            "allocation": self.allocation,
+            "ctrb_rank": self.ctrb_rank,
+            "classification": self.classification,
+            "reason": self.reason,
+            "symmetry_class": self.symmetry_class,
+            "paper_case": self.paper_case,
+            "M": None if self.M is None else [[float(v) for v in row] for row in self.M],
+        }
+
+
+def all_failure_sets(n: int = 6) -> list[tuple[int, ...]]:
+    """The 2^n - 1 non-empty failure sets, by size then lexicographically."""
+    return [c for k in range(1, n + 1) for c in itertools.combinations(range(n), k)]
+
+
+@lru_cache(maxsize=8)
+def symmetry_classes(layout: RotorLayout = PNPNPN) -> dict[tuple[int, ...], int]:
+    """Symmetry class number of every failure set, the empty set included (class 0)."""
+    images = layout.images()
+    n = layout.n_rotors
+    classes: dict[tuple[int, ...], int] = {(): 0}
+    next_id = 1
+    for s in all_failure_sets(n):
+        if s in classes:
+            continue
+        for perm, _ in images:
+            classes[tuple(sorted(perm[i] for i in s))] = next_id
+        next_id += 1
+    return classes
+
+
+def paper_case_of(failed: tuple[int, ...], layout: RotorLayout = PNPNPN) -> int | None:
+    """The paper's case number (0-7) whose representative is equivalent to ``failed``.
+
+    Cases 1 and 2 share a class only in their outcome, not their set (motor
+    1 alone versus 1 and 4), so the case is matched by set class.
+    """
+    classes = symmetry_classes(layout)
+    c = classes[tuple(sorted(failed))]
+    for case, rep in PAPER_CASES.items():
+        if classes[rep] == c:
+            return case
+    return None
+
+
+def analyze_set(
+    failed,
+    p: HexParams | None = None,
+    layout: RotorLayout = PNPNPN,
+    yaw_policy: str = "release",
+    subspace: bool = True,
+) -> SetAnalysis:
+    """Full analysis of one failure set (0-based rotors)."""
+    p = p or HexParams()
+    failed = tuple(sorted(set(int(i) for i in failed)))
+    n = layout.n_rotors
+    sym = symmetry_classes(layout)[failed]
+    case = paper_case_of(failed, layout)
+    try:
+        trim = find_trim(failed, p, layout)
+    except NoHoverTrimError:
+        return SetAnalysis(
+            failed,
+            "uncontrollable",
+            "no non-negative hover trim, even with yaw released (Eq 29)",
+            None,
+            np.zeros(n),
+            0.0,
+            (),
+            None,
+            None,
+            None,
+            None,
+            None,
+            None,
+            None,
+            sym,
+            case,
+        )
+    try:
+        alloc = allocate(trim, p, layout, yaw_policy=yaw_policy)
+    except NoAllocationError:
+        rank_wk = None
+        from .transformation import authority_rank, authority_scale, linear_transformation
+        from .trim import failure_mask
+
+        Wk = linear_transformation(trim.omega_r, failure_mask(failed, n), p, layout)
+        rank_wk = authority_rank(Wk, authority_scale(p, layout))
+        return SetAnalysis(
+            failed,
+            "uncontrollable",
+            f"rank W_k1 < 3: thrust, roll and pitch cannot all be allocated (only rotors "
+            f"{','.join(str(i + 1) for i in np.flatnonzero(trim.active))} can spin in a hover trim)",
+            trim.yaw,
+            trim.omega,
+            trim.residual_yaw_torque,
+            trim.forced_off,
+            rank_wk,
+            None,
+            None,
+            None,
+            None,
+            None,
+            None,
+            sym,
+            case,
+        )
+    A = state_matrix(p)
+    Bc = input_matrix(p) @ alloc.realised
+    rank_u = ctrb_rank(A, Bc)
+    modes = uncontrollable_modes(A, Bc)
+    basis = directions = None
+    if subspace:
+        from .controllability import controllable_subspace, uncontrollable_directions
+
+        basis = controllable_subspace(A, Bc)
+        directions = uncontrollable_directions(A, Bc)
+    if trim.yaw == "balanced" and alloc.kind == "eq38" and rank_u == 12:
+        cls, reason = "full", "yaw-balanced trim, Eq 38 allocation, (A, B_c) controllable"
+    elif trim.yaw == "balanced":
+        cls = "yaw_balanced"
+        reason = (
+            f"yaw-balanced trim but rank W_k = {alloc.rank_wk}: yaw moment lost (Eq 40); "
+            f"rank U = {rank_u}, yaw uncontrollable but not spinning"
+        )
+    else:
+        cls = "yaw_spinning"
+        reason = (
+            f"only a yaw-released trim (Eq 29) exists; residual yaw torque "
+            f"{trim.residual_yaw_torque:+.4f} N m; {alloc.kind} allocation, rank U = {rank_u}"
+        )
+    return SetAnalysis(
+        failed,
+        cls,
+        reason,
+        trim.yaw,
+        trim.omega,
+        trim.residual_yaw_torque,
+        trim.forced_off,
+        alloc.rank_wk,
+        alloc.kind,
+        alloc.M,
+        rank_u,
+        modes,
+        basis,
+        directions,
+        sym,
+        case,
+    )
+
+
+def analyze_all(
+    p: HexParams | None = None, layout: RotorLayout = PNPNPN, yaw_policy: str = "release"
+) -> list[SetAnalysis]:
+    """Every non-empty failure set, by size then lexicographically."""
+    return [analyze_set(s, p, layout, yaw_policy, subspace=False) for s in all_failure_sets(layout.n_rotors)]

@@ -1,0 +1,71 @@
+"""What the command-line tools share: rotor-set parsing and the error contract.
+
+Bad input never produces a traceback: :class:`UsageError` carries a one-line
+message, :func:`run` prints it as ``<prog>: error: <message>`` and returns 2.
+Rotors are numbered 1..6 here and only here (and in reports); the library
+is 0-based.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+
+__all__ = ["UsageError", "parse_rotor_set", "ArgumentParser", "run", "format_set"]
+
+
+class UsageError(Exception):
+    """Bad command-line input; the message is one line."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse that raises UsageError instead of printing usage and exiting."""
+
+    def error(self, message: str):  # noqa: D401
+        raise UsageError(message)
+
+
+def parse_rotor_set(text: str, n: int = 6, allow_all_failed: bool = True) -> tuple[int, ...]:
+    """``"1,3,5"`` -> (0, 2, 4). ``""`` or ``"none"`` -> ().
+
+    Raises UsageError for a bad number, a repeat, an empty item, or a motor
+    outside 1..n.
+    """
+    text = text.strip()
+    if text.lower() in ("", "none", "0-"):
+        return ()
+    out = []
+    for item in text.split(","):
+        item = item.strip()
+        if not item:
+            raise UsageError(f"--fail {text!r}: empty motor number between commas")
+        try:
+            k = int(item)
+        except ValueError:
+            raise UsageError(f"--fail {text!r}: {item!r} is not a motor number (1-{n})") from None
+        if not 1 <= k <= n:
+            raise UsageError(f"--fail {text!r}: motor {k} does not exist (motors are 1-{n})")
+        if k - 1 in out:
+            raise UsageError(f"--fail {text!r}: motor {k} given twice")
+        out.append(k - 1)
+    if len(out) > n:
+        raise UsageError(f"--fail {text!r}: more than {n} motors")
+    return tuple(sorted(out))
+
+
+def format_set(failed: Sequence[int]) -> str:
+    """(0, 2, 4) -> "1,3,5"; () -> "none"."""
+    return ",".join(str(i + 1) for i in failed) or "none"
+
+
+def run(prog: str, body: Callable[[], int]) -> int:
+    """Run a CLI body, turning UsageError (and ValueError from the library) into exit 2."""
+    try:
+        return body()
+    except UsageError as e:
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130

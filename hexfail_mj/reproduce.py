@@ -1,0 +1,90 @@
+"""``python -m hexfail_mj.reproduce --out figures/``: the paper's figure set.
+
+Linear simulations (Eq 35) of Cases 0, 1/2, 3, 4, 5, with the Section 5.1
+initial offset and, for Cases 1 and 5, the controllable initial condition of
+Sections 5.3.2 and 5.6.2; nonlinear simulations (A1-A12) of Cases 2 and 3
+(Section 5.7). One PNG per scenario: states, control inputs, rotor speeds.
+A short text summary of each final state is printed, to compare with the
+paper's text (README, "Reproducing the paper").
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .cli import ArgumentParser, UsageError, run
+
+__all__ = ["main", "scenarios", "run_scenario"]
+
+PROG = "python -m hexfail_mj.reproduce"
+
+
+def scenarios():
+    """(name, paper figures, case failure set, model, controllable_ic)."""
+    return [
+        ("case0_linear", "Figures 6-8", (), "linear", False),
+        ("case1_linear", "Figures 9-11", (0,), "linear", False),
+        ("case1_controllable_linear", "Figures 12-14", (0,), "linear", True),
+        ("case3_linear", "Figures 15-17", (0, 2), "linear", False),
+        ("case4_linear", "Figure 18", (0, 1), "linear", False),
+        ("case5_linear", "Figures 19-21", (0, 2, 4), "linear", False),
+        ("case5_controllable_linear", "Figures 22-24", (0, 2, 4), "linear", True),
+        ("case2_nonlinear", "Figures 26-28", (0, 3), "nonlinear", False),
+        ("case3_nonlinear", "Figures 29-31", (0, 2), "nonlinear", False),
+    ]
+
+
+def run_scenario(failed, model: str, controllable_ic: bool, t_end_s: float = 10.0, p=None):
+    """Simulate one scenario; returns (record, x0)."""
+    from .controllability import controllable_initial_condition
+    from .controller import make_controller
+    from .linear_model import input_matrix, state_matrix
+    from .params import HexParams
+    from .simulate import PAPER_X0, simulate_linear, simulate_nonlinear
+
+    p = p or HexParams()
+    ctrl = make_controller(failed, p, best_effort=True)
+    x0 = PAPER_X0.copy()
+    if controllable_ic:
+        Bc = input_matrix(p) @ ctrl.allocation.realised
+        x0 = controllable_initial_condition(x0, state_matrix(p), Bc)
+    if model == "linear":
+        return simulate_linear(ctrl, p, x0, t_end_s), x0
+    return simulate_nonlinear(ctrl, p, x0, t_end_s, rtol=1e-8, atol=1e-10), x0
+
+
+def _main(argv) -> int:
+    ap = ArgumentParser(prog=PROG, description="Regenerate the paper's figure set as PNG files.")
+    ap.add_argument("--out", default="figures", help="output folder (created if missing)")
+    ap.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
+    args = ap.parse_args(argv)
+    if not (args.duration > 0 and np.isfinite(args.duration)):
+        raise UsageError("--duration must be a positive number")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {args.out!r} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    from .plots import plot_eom
+
+    for name, figs, failed, model, cic in scenarios():
+        rec, x0 = run_scenario(failed, model, cic, args.duration)
+        motors = ",".join(str(i + 1) for i in failed) or "none"
+        title = f"{name.replace('_', ' ')} (failed {motors}; paper {figs})"
+        path = plot_eom(rec, out / f"{name}.png", title)
+        xf = rec.x[-1]
+        print(
+            f"{name:<27} {figs:<14} final |pos| {np.linalg.norm(xf[0:3]):9.3g} m  "
+            f"psi {xf[5]:+9.3f} rad  r {xf[11]:+8.3f} rad/s  -> {path}"
+        )
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(PROG, lambda: _main(sys.argv[1:] if argv is None else argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,160 @@
+"""Offscreen video of a flight record (OSMesa by default, EGL as fallback).
+
+``MUJOCO_GL`` must be set before mujoco is imported; :func:`ensure_gl`
+does that (osmesa unless the user chose) and explains what to install when
+the library is missing. Frames are taken at simulation times k / fps from
+the record; the failed rotors turn red from the kill on; a HUD shows time,
+failed motors, yaw rate and, at the end, the verdict.
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import os
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["ensure_gl", "GLUnavailableError", "render_video", "frame_times"]
+
+
+class GLUnavailableError(RuntimeError):
+    """No offscreen OpenGL backend can be loaded."""
+
+
+def ensure_gl() -> str:
+    """Choose MUJOCO_GL (osmesa unless set) and check that it can load.
+
+    Must run before the first ``import mujoco`` in the process to take effect
+    (the CLI calls it first thing).
+    """
+    backend = os.environ.get("MUJOCO_GL")
+    if backend is None:
+        if ctypes.util.find_library("OSMesa"):
+            backend = "osmesa"
+        elif ctypes.util.find_library("EGL"):
+            backend = "egl"
+        else:
+            raise GLUnavailableError("no offscreen OpenGL: install OSMesa (Debian: apt-get install libosmesa6) or EGL")
+        os.environ["MUJOCO_GL"] = backend
+        if backend == "osmesa":
+            os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+    if backend == "osmesa" and not ctypes.util.find_library("OSMesa"):
+        raise GLUnavailableError("MUJOCO_GL=osmesa but libOSMesa is missing: apt-get install libosmesa6")
+    return backend
+
+
+def frame_times(duration_s: float, fps: float):
+    """Simulation times of the video frames: 0, 1/fps, ... up to duration."""
+    import numpy as np
+
+    n = int(np.floor(duration_s * fps + 1e-9)) + 1
+    return np.arange(n) / fps
+
+
+def _hud(rec, t: float, verdict_text: str | None) -> str:
+    import numpy as np
+
+    i = min(int(np.searchsorted(rec.t_s, t, side="right")) - 1, len(rec.t_s) - 1)
+    failed = ",".join(str(j + 1) for j in rec.config.failed) or "none"
+    dead = rec.config.failed and t >= rec.config.at_s
+    lines = [
+        f"t = {t:5.2f} s",
+        f"failed: {failed}" + ("" if not rec.config.failed else (" (dead)" if dead else f" at {rec.config.at_s:g} s")),
+        f"yaw rate {rec.x[i, 11]:+7.2f} rad/s",
+    ]
+    if verdict_text:
+        lines.append(f"verdict: {verdict_text}")
+    return "\n".join(lines)
+
+
+def render_video(
+    rec,
+    path: str | Path,
+    width: int = 640,
+    height: int = 480,
+    fps: float = 30.0,
+    verdict_text: str | None = None,
+    model=None,
+) -> dict[str, float]:
+    """Write the record as an mp4; returns wall times {render_s, encode_s}.
+
+    The file is written to a temporary name beside ``path`` and renamed when
+    complete, so an interrupted render leaves no partial video.
+    """
+    ensure_gl()
+    import imageio_ffmpeg
+    import mediapy
+    import mujoco
+    import numpy as np
+
+    from .model import load_model
+
+    path = Path(path)
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    model = model or load_model(rec.config.params, rec.config.layout)
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+    model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+    data = mujoco.MjData(model)
+    disc_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"disc{i + 1}") for i in range(6)]
+    failed_rgba = np.array([0.85, 0.0, 0.0, 0.95])
+    normal_rgba = model.geom_rgba[disc_ids].copy()
+    normal_mat = model.geom_matid[disc_ids].copy()
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "trackcom")
+    t_frames = frame_times(float(rec.t_s[-1]), fps)
+    frames = np.empty((len(t_frames), height, width, 3), dtype=np.uint8)
+    opt = mujoco.MjvOption()
+    t0 = time.perf_counter()
+    with mujoco.Renderer(model, height=height, width=width) as renderer:
+        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+            renderer.scene.flags[flag] = False
+        for j, t in enumerate(t_frames):
+            i = min(int(np.searchsorted(rec.t_s, t, side="right")) - 1, len(rec.t_s) - 1)
+            data.qpos[:7] = rec.qpos[i]
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_camlight(model, data)
+            dead = rec.config.failed and t >= rec.config.at_s
+            for k, g in enumerate(disc_ids):
+                if dead and k in rec.config.failed:
+                    model.geom_matid[g] = -1
+                    model.geom_rgba[g] = failed_rgba
+                else:
+                    model.geom_matid[g] = normal_mat[k]
+                    model.geom_rgba[g] = normal_rgba[k]
+            renderer.update_scene(data, camera=cam, scene_option=opt)
+            frames[j] = renderer.render()
+            _overlay(frames[j], _hud(rec, t, verdict_text if j == len(t_frames) - 1 else None))
+    t1 = time.perf_counter()
+    tmp = path.with_name(f".{path.stem}.tmp.{os.getpid()}{path.suffix}")
+    try:
+        mediapy.write_video(str(tmp), frames, fps=fps)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    t2 = time.perf_counter()
+    return {"render_s": t1 - t0, "encode_s": t2 - t1, "frames": len(t_frames)}
+
+
+def _overlay(img, text: str, x0: int = 8, y0: int = 8) -> None:
+    """Draw the HUD text on a darkened box onto img (H, W, 3) in place (Pillow)."""
+    import numpy as np
+    from PIL import Image, ImageDraw, ImageFont
+
+    size = max(12, img.shape[0] // 30)
+    try:
+        font = ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1
+        font = ImageFont.load_default()
+    pil = Image.fromarray(img)
+    draw = ImageDraw.Draw(pil)
+    box = draw.multiline_textbbox((x0, y0), text, font=font, spacing=4)
+    l, t, r, b = (max(0, box[0] - 6), max(0, box[1] - 6), box[2] + 6, box[3] + 6)
+    img[t:b, l:r] //= 3
+    pil = Image.fromarray(img)
+    ImageDraw.Draw(pil).multiline_text((x0, y0), text, font=font, fill=(255, 255, 255), spacing=4)
+    img[...] = np.asarray(pil)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit("use python -m hexfail_mj.fly")

@@ -1,0 +1,27 @@
+"""Shared fixtures. MUJOCO_GL must be chosen before mujoco is imported."""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from hexfail_mj.params import HexParams  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def p() -> HexParams:
+    """Table 1 parameters with the project's defaults."""
+    return HexParams()
+
+
+@pytest.fixture(scope="session")
+def K(p):
+    from hexfail_mj.lqr import design_lqr
+
+    return design_lqr(p=p).K
+
+
+def wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi

@@ -1,0 +1,115 @@
+"""Hover re-trim (Eq 24-29) and the max-min rule, against every trim the paper gives."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+
+from hexfail_mj.classification import PAPER_CASES
+from hexfail_mj.layout import PNPNPN
+from hexfail_mj.trim import NoHoverTrimError, find_trim
+
+
+def omega_of(p, n):
+    """Omega = Omega_r^2 with Omega_r = (m g / (n b))^(1/4)."""
+    return math.sqrt(p.m * p.g / (n * p.b))
+
+
+def test_case0_all_equal(p):
+    t = find_trim((), p)
+    assert t.yaw == "balanced"
+    np.testing.assert_allclose(t.omega, omega_of(p, 6), rtol=1e-9)
+
+
+@pytest.mark.parametrize("failed", [PAPER_CASES[1], PAPER_CASES[2]])
+def test_case1_and_2_switch_off_opposite_motor(p, failed):
+    # Section 4.3.1: (0, W, W, 0, W, W) with Omega_r = (m g / 4 b)^(1/4)
+    t = find_trim(failed, p)
+    assert t.yaw == "balanced"
+    np.testing.assert_allclose(t.omega, np.array([0, 1, 1, 0, 1, 1]) * omega_of(p, 4), rtol=1e-9, atol=1e-9)
+    assert t.forced_off == ((3,) if failed == (0,) else ())
+    assert abs(t.residual_yaw_torque) < 1e-12
+
+
+def test_case3_released_trim(p):
+    # Section 4.5.3: Omega_r = (0, 2^(1/4), 0, 1, 1, 1) (m g / 5 b)^(1/4)
+    t = find_trim(PAPER_CASES[3], p)
+    assert t.yaw == "released"
+    np.testing.assert_allclose(
+        t.omega_r, np.array([0, 2**0.25, 0, 1, 1, 1]) * (p.weight / (5 * p.b)) ** 0.25, rtol=1e-9, atol=1e-9
+    )
+    # its yaw torque: d (-2 - 1 + 1 - 1) m g / (5 b) = -3/5 (d/b) m g
+    assert t.residual_yaw_torque == pytest.approx(-0.6 * p.d / p.b * p.weight, rel=1e-9)
+
+
+def test_case3_balanced_trim_is_rank_deficient(p):
+    # Section 4.5.1-4.5.2: the balanced trim spins only motors 2 and 5 (rank W_13 = 2)
+    t = find_trim(PAPER_CASES[3], p, allow_yaw_release=False)
+    np.testing.assert_allclose(t.omega, np.array([0, 1, 0, 0, 1, 0]) * omega_of(p, 2), rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("case", [4, 6])
+def test_case4_and_6_only_motors_3_and_6(p, case):
+    # Sections 4.6.1, 4.7.2: only motors 3 and 6, Omega_r = (m g / 2 b)^(1/4)
+    t = find_trim(PAPER_CASES[case], p)
+    np.testing.assert_allclose(t.omega, np.array([0, 0, 1, 0, 0, 1]) * omega_of(p, 2), rtol=1e-9, atol=1e-9)
+
+
+def test_case5_released_trim(p):
+    # Section 4.7.1: (0, 1, 0, 1, 0, 1) (m g / 3 b)^(1/4), residual yaw -(d/b) m g
+    t = find_trim(PAPER_CASES[5], p)
+    assert t.yaw == "released"
+    np.testing.assert_allclose(t.omega, np.array([0, 1, 0, 1, 0, 1]) * omega_of(p, 3), rtol=1e-9, atol=1e-9)
+    assert t.residual_yaw_torque == pytest.approx(-p.d / p.b * p.weight, rel=1e-9)
+    with pytest.raises(NoHoverTrimError):
+        find_trim(PAPER_CASES[5], p, allow_yaw_release=False)
+
+
+def test_case7_infeasible(p):
+    # Section 4.7.3: no non-negative trim even with yaw released
+    with pytest.raises(NoHoverTrimError, match="1,2,3"):
+        find_trim(PAPER_CASES[7], p)
+
+
+@pytest.mark.parametrize("failed", [c for k in range(0, 4) for c in itertools.combinations(range(6), k)])
+def test_every_trim_hovers(p, failed):
+    """Eq 26-27 (or Eq 29 when released): thrust m g, no roll/pitch moment, t >= 0."""
+    try:
+        t = find_trim(failed, p)
+    except NoHoverTrimError:
+        return
+    W = PNPNPN.mixer(p)
+    u = W @ t.omega_sq
+    assert u[0] == pytest.approx(p.weight, rel=1e-9)
+    assert abs(u[1]) < 1e-9 and abs(u[2]) < 1e-9
+    if t.yaw == "balanced":
+        assert abs(u[3]) < 1e-12
+    assert np.all(t.omega_sq >= 0) and np.all(t.omega_sq[list(failed)] == 0)
+
+
+@pytest.mark.parametrize("failed", [(), (0,), (0, 2), (0, 2, 4), (1, 4)])
+def test_trim_maximises_smallest_thrust(p, failed):
+    """No feasible trim of the same kind has a larger smallest thrust on the non-forced rotors.
+
+    Vertices of the trim polytope found with random objectives are feasible
+    trims; none may beat the chosen one (it is the LP optimum).
+    """
+    t = find_trim(failed, p)
+    W = PNPNPN.mixer(p)[: 4 if t.yaw == "balanced" else 3]
+    rhs = np.array([p.weight, 0, 0, 0])[: W.shape[0]]
+    free = [i for i in range(6) if i not in failed and i not in t.forced_off]
+    best = t.omega_sq[free].min()
+    rng = np.random.default_rng(0)
+    bounds = [(0, 0) if i in failed else (0, None) for i in range(6)]
+    for _ in range(30):
+        r = linprog(
+            rng.normal(size=6),
+            A_eq=W / W.max(axis=1, keepdims=True),
+            b_eq=rhs / W.max(axis=1),
+            bounds=bounds,
+            method="highs",
+        )
+        if r.status == 0:
+            assert r.x[free].min() <= best * (1 + 1e-9)
