@@ -59,7 +59,13 @@ def in_subspace(basis: np.ndarray, v: np.ndarray, atol: float = 1e-9) -> bool:
 
 
 def pbh_deficiency(A: np.ndarray, B: np.ndarray, lam: complex, rtol: float = 1e-10) -> int:
-    """n - rank [lambda I - A | B] (Eq 44): > 0 iff the mode lambda is uncontrollable."""
+    """n - rank [lambda I - A | B] (Eq 44): > 0 iff the mode lambda is uncontrollable.
+
+    Ill-conditioned near an uncontrollable Jordan chain: at distance delta from
+    it the smallest singular value is ~delta^2, so Case 1's controllable
+    eigenvalue -K_T/m = -1.3e-5 is indistinguishable from 0 here; use
+    :func:`uncontrollable_modes` to list the modes.
+    """
     n = A.shape[0]
     return n - _rank(np.hstack([lam * np.eye(n) - A, B]), rtol)
 

@@ -77,7 +77,9 @@ def render_video(
     verdict_text: str | None = None,
     model=None,
 ) -> dict[str, float]:
-    """Write the record as an mp4; returns wall times {render_s, encode_s}.
+    """Write the record as an mp4; returns wall times {render_s, encode_s, frames}.
+
+
 
     The file is written to a temporary name beside ``path`` and renamed when
     complete, so an interrupted render leaves no partial video.
@@ -102,18 +104,24 @@ def render_video(
     normal_mat = model.geom_matid[disc_ids].copy()
     cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "trackcom")
     t_frames = frame_times(float(rec.t_s[-1]), fps)
-    frames = np.empty((len(t_frames), height, width, 3), dtype=np.uint8)
     opt = mujoco.MjvOption()
+    tmp = path.with_name(f".{path.stem}.tmp.{os.getpid()}{path.suffix}")
+    frames = np.empty((len(t_frames), height, width, 3), dtype=np.uint8)
     t0 = time.perf_counter()
+    # Rendering first, encoding after: llvmpipe (OSMesa) renders on every core,
+    # so an ffmpeg running alongside would only slow it down.
     with mujoco.Renderer(model, height=height, width=width) as renderer:
-        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
-            renderer.scene.flags[flag] = False
+        # speed (DEVELOPERS.md): no shadows, reflections, haze or sky
+        # (offsamples=0 in scene.xml turns multisampling off)
+        for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_HAZE", "mjRND_SKYBOX"):
+            renderer.scene.flags[getattr(mujoco.mjtRndFlag, flag)] = False
         for j, t in enumerate(t_frames):
             i = min(int(np.searchsorted(rec.t_s, t, side="right")) - 1, len(rec.t_s) - 1)
             data.qpos[:7] = rec.qpos[i]
             mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)  # trackcom cameras follow subtree_com
             mujoco.mj_camlight(model, data)
-            dead = rec.config.failed and t >= rec.config.at_s
+            dead = bool(rec.config.failed) and t >= rec.config.at_s
             for k, g in enumerate(disc_ids):
                 if dead and k in rec.config.failed:
                     model.geom_matid[g] = -1
@@ -122,38 +130,48 @@ def render_video(
                     model.geom_matid[g] = normal_mat[k]
                     model.geom_rgba[g] = normal_rgba[k]
             renderer.update_scene(data, camera=cam, scene_option=opt)
-            frames[j] = renderer.render()
+            renderer.render(out=frames[j])
             _overlay(frames[j], _hud(rec, t, verdict_text if j == len(t_frames) - 1 else None))
     t1 = time.perf_counter()
     tmp = path.with_name(f".{path.stem}.tmp.{os.getpid()}{path.suffix}")
     try:
-        mediapy.write_video(str(tmp), frames, fps=fps)
+        mediapy.write_video(tmp, frames, fps=fps, ffmpeg_args=["-preset", "veryfast"])
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
-    t2 = time.perf_counter()
-    return {"render_s": t1 - t0, "encode_s": t2 - t1, "frames": len(t_frames)}
+    return {"render_s": t1 - t0, "encode_s": time.perf_counter() - t1, "frames": len(t_frames)}
 
 
 def _overlay(img, text: str, x0: int = 8, y0: int = 8) -> None:
-    """Draw the HUD text on a darkened box onto img (H, W, 3) in place (Pillow)."""
-    import numpy as np
-    from PIL import Image, ImageDraw, ImageFont
+    """Draw the HUD text on a darkened box onto img (H, W, 3) in place.
 
-    size = max(12, img.shape[0] // 30)
-    try:
-        font = ImageFont.load_default(size=size)
-    except TypeError:  # Pillow < 10.1
-        font = ImageFont.load_default()
-    pil = Image.fromarray(img)
-    draw = ImageDraw.Draw(pil)
-    box = draw.multiline_textbbox((x0, y0), text, font=font, spacing=4)
-    l, t, r, b = (max(0, box[0] - 6), max(0, box[1] - 6), box[2] + 6, box[3] + 6)
-    img[t:b, l:r] //= 3
-    pil = Image.fromarray(img)
-    ImageDraw.Draw(pil).multiline_text((x0, y0), text, font=font, fill=(255, 255, 255), spacing=4)
-    img[...] = np.asarray(pil)
+    Only the box is handed to Pillow, so the cost does not grow with the frame.
+    """
+    import numpy as np
+    from PIL import Image, ImageDraw
+
+    font = _font(max(12, img.shape[0] // 30))
+    box = ImageDraw.Draw(Image.new("L", (1, 1))).multiline_textbbox((0, 0), text, font=font, spacing=4)
+    w, h = box[2] + 12, box[3] + 12
+    region = img[y0 - 4 : y0 - 4 + h, x0 - 4 : x0 - 4 + w]
+    pil = Image.fromarray(region // 3)
+    ImageDraw.Draw(pil).multiline_text((6, 6 - box[1]), text, font=font, fill=(255, 255, 255), spacing=4)
+    region[...] = np.asarray(pil)[: region.shape[0], : region.shape[1]]
+
+
+_FONTS: dict = {}
+
+
+def _font(size: int):
+    from PIL import ImageFont
+
+    if size not in _FONTS:
+        try:
+            _FONTS[size] = ImageFont.load_default(size=size)
+        except TypeError:  # Pillow < 10.1
+            _FONTS[size] = ImageFont.load_default()
+    return _FONTS[size]
 
 
 if __name__ == "__main__":  # pragma: no cover

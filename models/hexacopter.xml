@@ -55,15 +55,15 @@
     <material name="motor" rgba="0.7 0.7 0.72 1"/>
     <material name="ccw" rgba="0.2 0.6 1.0 0.55"/>
     <material name="cw" rgba="1.0 0.6 0.1 0.55"/>
-    <material name="nose" rgba="0.9 0.1 0.1 1"/>
-    <material name="failed" rgba="0.85 0.0 0.0 0.9"/>
+    <material name="nose" rgba="0.1 0.9 0.2 1"/>
+    <material name="failed" rgba="0.6 0.0 0.0 0.95"/>
   </asset>
 
   <worldbody>
     <body name="hexacopter" pos="0 0 2" childclass="hexacopter">
       <freejoint name="root"/>
       <inertial pos="0 0 0" mass="2.4" diaginertia="5.126e-3 5.126e-3 1.0252e-2"/>
-      <camera name="trackcom" mode="trackcom" pos="-2.6 -2.6 1.6" xyaxes="1 -1 0 0.37 0.37 0.85" fovy="55"/>
+      <camera name="trackcom" mode="trackcom" pos="-1.7 -1.7 1.1" xyaxes="1 -1 0 0.37 0.37 0.85" fovy="55"/>
       <geom name="hub" class="visual" size="0.09 0.09 0.03"/>
       <geom name="nose" class="visual" pos="0.16 0 0" size="0.07 0.02 0.015" material="nose"/>
       <geom name="disc1" class="ccw" pos="0.433012701892219 0.25 0.06"/>

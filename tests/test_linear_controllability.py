@@ -1,0 +1,177 @@
+"""Linear model (Appendix A), controllability (Section 4), LQR (Section 5.1)."""
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from hexfail_mj.allocation import allocate
+from hexfail_mj.classification import PAPER_CASES
+from hexfail_mj.controllability import (
+    controllable_initial_condition,
+    controllable_subspace,
+    ctrb_rank,
+    in_subspace,
+    is_stabilizable,
+    pbh_deficiency,
+    uncontrollable_modes,
+)
+from hexfail_mj.dynamics import eom, omega_R
+from hexfail_mj.layout import PNPNPN
+from hexfail_mj.linear_model import input_matrix, state_matrix
+from hexfail_mj.lqr import PAPER_Q, PAPER_R, NotStabilizableError, design_lqr
+from hexfail_mj.params import HexParams
+from hexfail_mj.trim import find_trim
+
+
+def e(i):
+    """Standard basis e_i of Eq 45 (1-based like the paper)."""
+    v = np.zeros(12)
+    v[i - 1] = 1.0
+    return v
+
+
+def fd_jacobians(p, trim, h=1e-6):
+    """Central-difference Jacobians of A1-A12 at the trim (u = u_FM)."""
+    u0 = PNPNPN.mixer(p) @ trim.omega_sq
+    wR = omega_R(trim.omega, PNPNPN)
+    x0 = np.zeros(12)
+    A = np.column_stack(
+        [(eom(x0 + h * e(j + 1), u0, p, wR) - eom(x0 - h * e(j + 1), u0, p, wR)) / (2 * h) for j in range(12)]
+    )
+    B = np.column_stack(
+        [(eom(x0, u0 + h * np.eye(4)[j], p, wR) - eom(x0, u0 - h * np.eye(4)[j], p, wR)) / (2 * h) for j in range(4)]
+    )
+    return A, B, wR
+
+
+def test_A_B_equal_finite_difference_jacobian_healthy(p):
+    """Eq A15-A21 are the Jacobian of A1-A12 at hover (Case 0)."""
+    A, B, wR = fd_jacobians(p, find_trim((), p))
+    assert wR == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_allclose(A, state_matrix(p), atol=1e-7)
+    np.testing.assert_allclose(B, input_matrix(p), rtol=1e-7, atol=1e-9)
+
+
+@pytest.mark.parametrize("case", [1, 3, 5])
+def test_A_with_gyroscopic_term_equals_jacobian(case):
+    """With J_r != 0 a spinning trim (Omega_R != 0) adds the Eq 15 coupling; A15 omits it."""
+    p = HexParams(J_r=3.357e-5)
+    trim = find_trim(PAPER_CASES[case], p)
+    A, B, wR = fd_jacobians(p, trim)
+    np.testing.assert_allclose(A, state_matrix(p, omega_R=wR), atol=1e-6)
+    if case in (3, 5):
+        assert abs(wR) > 100 and not np.allclose(A, state_matrix(p), atol=1e-3)
+
+
+def test_A_eigenvalues_section_433(p):
+    """Ten eigenvalues at 0 and two at -K_T/m (Section 4.3.3)."""
+    ev = np.sort(np.linalg.eigvals(state_matrix(p)).real)
+    assert np.sum(np.abs(ev) < 1e-12) == 10
+    np.testing.assert_allclose(ev[:2], -p.K_T / p.m, rtol=1e-9)
+
+
+def Bc(p, case):
+    a = allocate(find_trim(PAPER_CASES[case], p), p)
+    return input_matrix(p) @ a.realised
+
+
+def test_case0_fully_controllable_eq42(p):
+    A = state_matrix(p)
+    np.testing.assert_allclose(Bc(p, 0), input_matrix(p), rtol=1e-12, atol=1e-9)  # Eq 42: B_c = B (entries ~1e2)
+    assert ctrb_rank(A, Bc(p, 0)) == 12
+
+
+@pytest.mark.parametrize("case", [1, 2, 3, 5])
+def test_rank_U_is_10(p, case):
+    """Section 4.3.3: rank(U) = 10 for Cases 1/2; likewise Cases 3 (yaw released) and 5."""
+    assert ctrb_rank(state_matrix(p), Bc(p, case)) == 10
+
+
+@pytest.mark.parametrize("case", [1, 2, 5])
+def test_not_stabilisable_uncontrollable_modes_at_zero(p, case):
+    """Section 4.3.3: the uncontrollable eigenvalues are the zeros; not stabilisable."""
+    A, B = state_matrix(p), Bc(p, case)
+    modes = uncontrollable_modes(A, B)
+    assert len(modes) == 2 and np.all(np.abs(modes) < 1e-8)
+    # Eq 44 at lambda = 0: one missing rank, the uncontrollable part psi-dot = r,
+    # r-dot = 0 (Case 5: a combination with w, z) is a Jordan chain with one eigenvector
+    assert pbh_deficiency(A, B, 0.0) == 1
+    # PBH at -K_T/m = -1.3e-5 is ill-posed: beside the Jordan chain at 0 its
+    # smallest singular value is ~lambda^2 = 2e-10; the Kalman decomposition
+    # (uncontrollable_modes) is what tells the two stable modes apart
+    assert not np.any(np.abs(modes + p.K_T / p.m) < 1e-9)
+    assert not is_stabilizable(A, B)
+
+
+def test_controllable_subspace_eq45(p):
+    """R(U) of Case 1 equals Sp{e1, e2, e3, r4, r5, e7, e8, e9, r10, r11} (Eq 45)."""
+    c = p.d / (p.b * p.l * p.Izz)
+    r4 = e(4) - c * p.Ixx * e(6)
+    r5 = e(5) - np.sqrt(3) * c * p.Iyy * e(6)
+    r10 = e(10) - c * p.Ixx * e(12)
+    r11 = e(11) - np.sqrt(3) * c * p.Iyy * e(12)
+    basis = controllable_subspace(state_matrix(p), Bc(p, 1))
+    assert basis.shape[1] == 10
+    for v in (e(1), e(2), e(3), r4, r5, e(7), e(8), e(9), r10, r11):
+        assert in_subspace(basis, v)
+    assert not in_subspace(basis, e(6)) and not in_subspace(basis, e(12))
+
+
+def test_controllable_subspace_eq47_has_e5_not_r5(p):
+    """Case 5: R(U) = Sp{e1, e2, r3, e4, e5, e7, e8, r9, e10, e11}; Eq 47 prints
+    r_{5_1} (Case 1's vector) in place of e5 (erratum E6)."""
+    k = p.d * p.m / (p.b * p.Izz)
+    r3 = e(3) + k * e(6)
+    r9 = e(9) + k * e(12)
+    basis = controllable_subspace(state_matrix(p), Bc(p, 5))
+    assert basis.shape[1] == 10
+    for v in (e(1), e(2), r3, e(4), e(5), e(7), e(8), r9, e(10), e(11)):
+        assert in_subspace(basis, v)
+    c = p.d / (p.b * p.l * p.Izz)
+    r5_1 = e(5) - np.sqrt(3) * c * p.Iyy * e(6)
+    assert not in_subspace(basis, r5_1)
+
+
+@pytest.mark.parametrize("case", [1, 5])
+def test_controllable_initial_condition(p, case):
+    """Sections 5.3.2 and 5.6.2: psi0, r0 chosen so that x0 lies in R(U)."""
+    from hexfail_mj.simulate import PAPER_X0
+
+    A, B = state_matrix(p), Bc(p, case)
+    x0 = controllable_initial_condition(PAPER_X0, A, B)
+    assert in_subspace(controllable_subspace(A, B), x0)
+    np.testing.assert_array_equal(np.delete(x0, [5, 11]), np.delete(PAPER_X0, [5, 11]))
+    if case == 5:  # psi0 = (d m / b Izz) z0, r0 = (d m / b Izz) w0
+        k = p.d * p.m / (p.b * p.Izz)
+        assert x0[5] == pytest.approx(k * PAPER_X0[2]) and x0[11] == pytest.approx(k * PAPER_X0[8])
+
+
+def test_lqr_stabilises_case0(K, p):
+    A, B = state_matrix(p), input_matrix(p)
+    assert np.all(np.linalg.eigvals(A - B @ K).real < 0)
+
+
+def test_lqr_gain_and_cost_identity(p):
+    """K = R^-1 B^T P with P the CARE solution (Section 5.1), and the LQR cost of the
+    closed loop from x0 equals x0^T P x0 (integral of x^T (Q + K^T R K) x)."""
+    d = design_lqr(p=p)
+    A, B = state_matrix(p), input_matrix(p)
+    P = scipy.linalg.solve_continuous_are(A, B, PAPER_Q, PAPER_R)
+    np.testing.assert_allclose(d.P, P, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(d.K, np.linalg.solve(PAPER_R, B.T @ P), rtol=1e-8, atol=1e-10)
+    from hexfail_mj.simulate import PAPER_X0
+
+    Acl = A - B @ d.K
+    W = scipy.linalg.solve_continuous_lyapunov(Acl.T, -(PAPER_Q + d.K.T @ PAPER_R @ d.K))
+    assert PAPER_X0 @ W @ PAPER_X0 == pytest.approx(PAPER_X0 @ P @ PAPER_X0, rel=1e-8)
+
+
+def test_lqr_refuses_uncontrollable_pair(p):
+    """python-control's lqr does not raise on this pair; design_lqr does."""
+    with pytest.raises(NotStabilizableError):
+        design_lqr(state_matrix(p), Bc(p, 1))
+
+
+def test_lqr_decouples_yaw(K):
+    """Thrust/roll/pitch rows have no psi or r gain: yaw loss leaves them intact."""
+    assert np.abs(K[:3, [5, 11]]).max() < 1e-9
