@@ -97,7 +97,7 @@ class FlightConfig:
             raise FlightConfigError("duration must be > 0")
         if self.timestep_s <= 0 or self.control_rate_hz <= 0:
             raise FlightConfigError("timestep and control rate must be > 0")
-        if self.at_s > self.duration_s:
+        if self.failed and self.at_s > self.duration_s:
             raise FlightConfigError(f"kill time {self.at_s} s is beyond the duration {self.duration_s} s")
         if self.altitude_m <= 0.2:
             raise FlightConfigError("altitude must be above 0.2 m")

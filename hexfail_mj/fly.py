@@ -62,6 +62,8 @@ def _check_output(path: str | None, suffixes: tuple[str, ...], what: str) -> Pat
     if p.suffix.lower() not in suffixes:
         raise UsageError(f"{what} {path!r}: must end in {' or '.join(suffixes)}")
     parent = p.parent if str(p.parent) else Path(".")
+    if parent.exists() and not parent.is_dir():
+        raise UsageError(f"{what} {path!r}: {str(parent)!r} is not a folder")
     if not parent.is_dir():
         raise UsageError(f"{what} {path!r}: folder {str(parent)!r} does not exist")
     if not os.access(parent, os.W_OK):

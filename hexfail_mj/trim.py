@@ -22,6 +22,9 @@ program:
 2. Among all trims, take the one that maximises the smallest thrust of the
    rotors that are neither failed nor forced off. Ties (a flat optimum) are
    broken by the least-squares trim on that optimal face, which is unique.
+
+Every rotor speed is also bounded by ``omega_max`` (not in the paper): a
+set whose only trims need faster rotors has no trim.
 """
 
 from __future__ import annotations
@@ -100,9 +103,13 @@ class Trim:
         return p.b * self.omega_sq
 
 
-def _solve(W: np.ndarray, rhs: np.ndarray, zero: np.ndarray) -> np.ndarray | None:
-    """Max-min LP of the module docstring; None when infeasible."""
+def _solve(W: np.ndarray, rhs: np.ndarray, zero: np.ndarray, t_max: float = np.inf) -> np.ndarray | None:
+    """Max-min LP of the module docstring; None when infeasible.
+
+    ``t_max`` bounds every squared rotor speed (omega_max^2).
+    """
     n = W.shape[1]
+    hi = None if not np.isfinite(t_max) else float(t_max)
     scale = np.abs(W).max(axis=1, keepdims=True)
     Wn, rn = W / scale, rhs / scale[:, 0]
     t_total = rn[0] / max(Wn[0].mean(), 1e-300)  # sum of t, for the zero threshold
@@ -116,7 +123,7 @@ def _solve(W: np.ndarray, rhs: np.ndarray, zero: np.ndarray) -> np.ndarray | Non
         A_ub[:, -1] = 1.0
         c = np.zeros(n + 1)
         c[-1] = -1.0
-        bounds = [(0.0, 0.0) if z else (0.0, None) for z in forced] + [(0.0, None)]
+        bounds = [(0.0, 0.0) if z else (0.0, hi) for z in forced] + [(0.0, None)]
         r = linprog(c, A_ub=A_ub, b_ub=np.zeros(free.size), A_eq=A_eq, b_eq=rn, bounds=bounds, method="highs")
         return r if r.status == 0 else None
 
@@ -126,7 +133,7 @@ def _solve(W: np.ndarray, rhs: np.ndarray, zero: np.ndarray) -> np.ndarray | Non
     forced = zero.copy()
     if r.x[-1] <= 1e-9 * t_total:
         # some working rotor may be (nearly) zero in every trim: its largest thrust
-        bounds = [(0.0, 0.0) if z else (0.0, None) for z in zero]
+        bounds = [(0.0, 0.0) if z else (0.0, hi) for z in zero]
         for j in np.flatnonzero(~zero):
             c = np.zeros(n)
             c[j] = -1.0
@@ -136,10 +143,10 @@ def _solve(W: np.ndarray, rhs: np.ndarray, zero: np.ndarray) -> np.ndarray | Non
         r = maxmin(forced)
         if r is None:
             return None
-    return _min_norm_on_face(Wn, rn, forced, r.x[-1], r.x[:n])
+    return _min_norm_on_face(Wn, rn, forced, r.x[-1], r.x[:n], hi)
 
 
-def _min_norm_on_face(W, rhs, forced, s_opt, t0):
+def _min_norm_on_face(W, rhs, forced, s_opt, t0, hi=None):
     """Tie-break: minimum-norm t with W t = rhs, t_j >= s_opt (free j), t_j = 0 (forced).
 
     The optimal face of the max-min LP may be a segment or polygon; its
@@ -148,7 +155,7 @@ def _min_norm_on_face(W, rhs, forced, s_opt, t0):
     from scipy.optimize import minimize
 
     lb = np.where(~forced, s_opt * (1 - 1e-12), 0.0)
-    ub = np.where(~forced, np.inf, 0.0)
+    ub = np.where(~forced, np.inf if hi is None else hi, 0.0)
     res = minimize(
         lambda t: 0.5 * t @ t,
         t0,
@@ -200,18 +207,23 @@ def find_trim(
     W = layout.mixer(p)
     rhs = np.array([p.weight, 0.0, 0.0, 0.0])
 
-    balanced = _solve(W, rhs, zero)
+    t_max = p.omega_max**2
+    balanced = _solve(W, rhs, zero, t_max)
     if balanced is not None:
         trim = _make(failed, balanced, "balanced", W, zero)
         Wk = linear_transformation(trim.omega_r, ~zero, p, layout)
         if authority_rank(Wk[:3], authority_scale(p, layout)) == 3 or not allow_yaw_release:
             return trim
     elif not allow_yaw_release:
-        raise NoHoverTrimError(f"no yaw-balanced hover trim with rotors {_one(failed)} failed")
-    released = _solve(W[:3], rhs[:3], zero)
+        raise NoHoverTrimError(f"no yaw-balanced hover trim with rotors {_one(failed)} failed{_limit(p)}")
+    released = _solve(W[:3], rhs[:3], zero, t_max)
     if released is None:
-        raise NoHoverTrimError(f"no hover trim with rotors {_one(failed)} failed, even with yaw released")
+        raise NoHoverTrimError(f"no hover trim with rotors {_one(failed)} failed, even with yaw released{_limit(p)}")
     return _make(failed, released, "released", W, zero)
+
+
+def _limit(p: HexParams) -> str:
+    return "" if not np.isfinite(p.omega_max) else f" (rotor speeds <= {p.omega_max:g} rad/s)"
 
 
 def _one(failed: tuple[int, ...]) -> str:

@@ -151,7 +151,7 @@ def _overlay(img, text: str, x0: int = 8, y0: int = 8) -> None:
     import numpy as np
     from PIL import Image, ImageDraw
 
-    font = _font(max(12, img.shape[0] // 30))
+    font = _font(max(7, round(img.shape[0] / 32)))
     box = ImageDraw.Draw(Image.new("L", (1, 1))).multiline_textbbox((0, 0), text, font=font, spacing=4)
     w, h = box[2] + 12, box[3] + 12
     region = img[y0 - 4 : y0 - 4 + h, x0 - 4 : x0 - 4 + w]

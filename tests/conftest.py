@@ -4,7 +4,6 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
-import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from hexfail_mj.params import HexParams  # noqa: E402
@@ -21,7 +20,3 @@ def K(p):
     from hexfail_mj.lqr import design_lqr
 
     return design_lqr(p=p).K
-
-
-def wrap(a):
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi

@@ -1,0 +1,176 @@
+"""MuJoCo flights: fidelity against the paper's EOM, hover recovery per class, determinism."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from hexfail_mj.classification import PAPER_CASES
+from hexfail_mj.controller import make_controller
+from hexfail_mj.flight import FlightConfig, FlightConfigError, fly
+from hexfail_mj.metrics import HOLD_M, flight_metrics, verdict
+from hexfail_mj.model import load_model, rotor_ids
+from hexfail_mj.params import HexParams
+from hexfail_mj.simulate import PAPER_X0, simulate_nonlinear
+
+
+def wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+@pytest.mark.parametrize("case", [0, 1, 3, 5])
+def test_mujoco_matches_eom_rk4(p, case):
+    """Same initial offset, same held controller at 1 kHz: MuJoCo (RK4, 1 ms) and
+    scipy's DOP853 on A1-A12 agree to 1e-7 m over 2 s. The residual (~1e-8 m)
+    is the drag and gyroscopic torque that MuJoCo holds over each 1 ms step."""
+    failed = PAPER_CASES[case]
+    rec = fly(FlightConfig(failed=failed, at_s=0.0, duration_s=2.0, x0=tuple(PAPER_X0), params=p))
+    c = make_controller(failed, p, setpoint=(0, 0, -2.0, 0))
+    eom = simulate_nonlinear(c, p, PAPER_X0, 2.0, control_rate_hz=1000, rtol=1e-12, atol=1e-13)
+    assert len(eom.t_s) == len(rec.t_s)
+    np.testing.assert_allclose(rec.x[:, 0:3], eom.x[:, 0:3], atol=1e-7)
+    np.testing.assert_allclose(wrap(rec.x[:, 3:6] - eom.x[:, 3:6]), 0, atol=1e-7)
+    np.testing.assert_allclose(rec.x[:, 6:], eom.x[:, 6:], atol=1e-6)
+
+
+def test_mujoco_euler_integrator_close_to_eom(p):
+    """With MuJoCo's default (semi-implicit Euler) integrator the first-order
+    error at 1 ms stays below 1 mm over 2 s of Case 3."""
+    model = load_model(p)
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    rec = fly(FlightConfig(failed=(0, 2), at_s=0.0, duration_s=2.0, x0=tuple(PAPER_X0)), model=model)
+    c = make_controller((0, 2), p, setpoint=(0, 0, -2.0, 0))
+    eom = simulate_nonlinear(c, p, PAPER_X0, 2.0, control_rate_hz=1000, rtol=1e-10, atol=1e-12)
+    err = np.abs(rec.x[:, 0:3] - eom.x[:, 0:3]).max()
+    assert 1e-7 < err < 1e-3
+
+
+@pytest.fixture(scope="module")
+def flights():
+    """One 10 s flight per paper case, kill at 2 s (the fly defaults)."""
+    return {case: fly(FlightConfig(failed=s)) for case, s in PAPER_CASES.items()}
+
+
+def test_healthy_holds_hover(flights):
+    """Case 0 from the Section 5.1 offset: back within 1 mm, heading held."""
+    m = flight_metrics(flights[0])
+    assert verdict(flights[0]) == "recovered"
+    assert m["final_position_error_m"] < 1e-3 and m["max_tilt_deg"] < 5
+
+
+@pytest.mark.parametrize("case", [1, 2])
+def test_case1_2_hold_position_yaw_drifts(flights, case):
+    """Cases 1/2: position held to 1 cm (the linearised loop is the healthy one for
+    x, y, z, phi, theta), tilt under 5 degrees, heading left where it drifted."""
+    rec = flights[case]
+    m = flight_metrics(rec)
+    assert m["final_position_error_m"] < 0.01 and m["max_tilt_deg"] < 5.0
+    assert verdict(rec) == "yaw_sacrificed"
+    np.testing.assert_array_equal(rec.omega[rec.t_s >= 2.0][:, [0, 3]], 0)  # motor 4 switched off too
+
+
+@pytest.mark.parametrize("case", [3, 5])
+def test_case3_5_hold_position_while_spinning_up(flights, p, case):
+    """Cases 3/5: position held to 1 cm while r grows at the trim's torque / Izz
+    (no yaw damping in the paper's model): -0.6 or -1 times (d/b) m g / Izz."""
+    rec = flights[case]
+    m = flight_metrics(rec)
+    assert m["final_position_error_m"] < 0.01 and m["max_tilt_deg"] < 5.0
+    factor = 0.6 if case == 3 else 1.0
+    expected_r = -factor * p.d / p.b * p.weight / p.Izz * 8.0
+    assert m["final_yaw_rate_rad_s"] == pytest.approx(expected_r, rel=0.02)
+    assert verdict(rec) == "yaw_sacrificed"
+
+
+@pytest.mark.parametrize("case", [4, 6, 7])
+def test_uncontrollable_cases_are_lost(flights, case):
+    """Cases 4, 6, 7: no allocation (or no trim); the best-effort controller
+    cannot hold the hover point: more than HOLD_M away or crashed."""
+    rec = flights[case]
+    assert verdict(rec) == "lost"
+    m = flight_metrics(rec)
+    assert rec.end_reason != "duration" or m["final_position_error_m"] > 4 * HOLD_M
+
+
+def test_case7_flips(flights):
+    assert flights[7].end_reason in ("attitude_lost", "ground_contact")
+    assert flights[7].t_s[-1] < 4.0
+
+
+def test_kill_is_physical(p):
+    """A dead actuator produces no force whatever is commanded."""
+    model = load_model(p)
+    rec = fly(FlightConfig(failed=(0,), duration_s=2.5), model=model)
+    data = mujoco.MjData(model)
+    data.ctrl[:] = 20.0
+    mujoco.mj_forward(model, data)
+    acts = rotor_ids(model)
+    assert data.actuator_force[acts[0]] == 0.0 and data.actuator_force[acts[1]] == 20.0
+    assert rec.events[0][1] == "kill" and rec.events[0][0] == pytest.approx(2.0)
+
+
+def test_detect_delay_hurts(p):
+    """Before detection the healthy allocation flies on five rotors: a larger excursion."""
+    now = flight_metrics(fly(FlightConfig(failed=(0,), duration_s=5)))
+    late = flight_metrics(fly(FlightConfig(failed=(0,), duration_s=5, detect_delay_s=0.1)))
+    assert late["max_tilt_deg"] > now["max_tilt_deg"] + 1.0
+
+
+def test_determinism(p):
+    cfg = FlightConfig(failed=(0, 2, 4), duration_s=3.0)
+    a, b = fly(cfg), fly(cfg)
+    for k, v in a.arrays().items():
+        np.testing.assert_array_equal(v, b.arrays()[k], err_msg=k)
+    assert a.events == b.events
+
+
+def test_rotor_inertia_needs_motor_lag():
+    """J_r = 3.357e-5 (Luukkonen 2011) with the paper's d: the yaw counter torque
+    (Eq 16) of instantaneous rotors destabilises the sampled yaw loop; a 20 ms
+    motor lag makes the same vehicle fly (see HexParams.J_r)."""
+    instant = fly(FlightConfig(params=HexParams(J_r=3.357e-5), duration_s=6.0))
+    lagged = fly(FlightConfig(params=HexParams(J_r=3.357e-5, motor_tau_s=0.02), duration_s=6.0))
+    assert verdict(instant) == "lost"
+    assert flight_metrics(lagged)["final_position_error_m"] < 0.01
+
+
+def test_motor_lag_slows_the_response():
+    fast = fly(FlightConfig(failed=(0,), duration_s=3.0))
+    slow = fly(FlightConfig(failed=(0,), duration_s=3.0, params=HexParams(motor_tau_s=0.05)))
+    assert flight_metrics(slow)["max_tilt_deg"] > flight_metrics(fast)["max_tilt_deg"]
+
+
+def test_saturation_is_recorded():
+    """Case 5 trims at 513 rad/s; with a 520 rad/s limit and the kill at the
+    Section 5.1 offset the recovery transient saturates, and no rotor exceeds it."""
+    rec = fly(FlightConfig(failed=(0, 2, 4), at_s=0.0, duration_s=3.0, params=HexParams(omega_max=520.0)))
+    assert flight_metrics(rec)["saturated_s"] > 0
+    assert rec.omega.max() <= 520.0 + 1e-9
+
+
+def test_trim_respects_rotor_limit():
+    """With omega_max below what every Case 5 trim needs (513 rad/s), no trim exists."""
+    from hexfail_mj.trim import NoHoverTrimError, find_trim
+
+    with pytest.raises(NoHoverTrimError, match="rotor speeds <= 500"):
+        find_trim((0, 2, 4), HexParams(omega_max=500.0))
+
+
+@pytest.mark.parametrize(
+    "kw,msg",
+    [
+        (dict(at_s=-1.0), "at_s"),
+        (dict(at_s=11.0), "beyond the duration"),
+        (dict(duration_s=0.0), "duration"),
+        (dict(control_rate_hz=300.0), "must divide"),
+        (dict(failed=(6,)), "distinct indices"),
+        (dict(failed=(1, 1)), "distinct indices"),
+    ],
+)
+def test_config_errors(kw, msg):
+    with pytest.raises(FlightConfigError, match=msg):
+        FlightConfig(**kw).validate()
+
+
+def test_six_failed_motors_fly_and_fall():
+    rec = fly(FlightConfig(failed=tuple(range(6)), duration_s=4.0))
+    assert rec.end_reason == "ground_contact" and verdict(rec) == "lost"
