@@ -159,7 +159,7 @@ def test_trim_respects_rotor_limit():
     "kw,msg",
     [
         (dict(at_s=-1.0), "at_s"),
-        (dict(at_s=11.0), "beyond the duration"),
+        (dict(failed=(0,), at_s=11.0), "beyond the duration"),
         (dict(duration_s=0.0), "duration"),
         (dict(control_rate_hz=300.0), "must divide"),
         (dict(failed=(6,)), "distinct indices"),
