@@ -175,3 +175,19 @@ def test_lqr_refuses_uncontrollable_pair(p):
 def test_lqr_decouples_yaw(K):
     """Thrust/roll/pitch rows have no psi or r gain: yaw loss leaves them intact."""
     assert np.abs(K[:3, [5, 11]]).max() < 1e-9
+
+
+def test_A18_A19_are_B_times_W(p):
+    """B_Omega_r of A18-A19 (with the typos of E8 corrected) is B_FM W_k (Eq 31)."""
+    from hexfail_mj.linear_model import input_matrix_rotors
+    from hexfail_mj.transformation import linear_transformation
+
+    t = find_trim((), p)
+    w3 = t.omega_r**3
+    Bw = input_matrix_rotors(p, linear_transformation(t.omega_r, np.ones(6), p, PNPNPN))
+    b, l, d, r3 = p.b, p.l, p.d, np.sqrt(3)
+    np.testing.assert_allclose(Bw[8], -4 * b * w3 / p.m, rtol=1e-12)  # A18
+    np.testing.assert_allclose(Bw[9], np.array([2, 4, 2, -2, -4, -2]) * b * l * w3 / p.Ixx, rtol=1e-12)
+    np.testing.assert_allclose(Bw[10], np.array([2, 0, -2, -2, 0, 2]) * r3 * b * l * w3 / p.Iyy, rtol=1e-12,
+                               atol=1e-12)
+    np.testing.assert_allclose(Bw[11], np.array([4, -4, 4, -4, 4, -4]) * d * w3 / p.Izz, rtol=1e-12)

@@ -113,3 +113,26 @@ def test_trim_maximises_smallest_thrust(p, failed):
         )
         if r.status == 0:
             assert r.x[free].min() <= best * (1 + 1e-9)
+
+
+def test_eq28_null_space_basis(p):
+    """N(W-bar_2) = Sp{n1, n2, n3}: the three opposite pairs (Eq 28)."""
+    W2 = PNPNPN.mixer(p)[1:]
+    n = np.array([[1, 0, 0, 1, 0, 0], [0, 1, 0, 0, 1, 0], [0, 0, 1, 0, 0, 1]], dtype=float)
+    np.testing.assert_allclose(W2 @ n.T, 0, atol=1e-20)
+    assert np.linalg.matrix_rank(W2) == 3
+
+
+def test_eq29_null_space_basis_and_case_combinations(p):
+    """N(W-bar_2') = Sp{n1', n2', n3', n4'} (Eq 29) and the paper's coefficient choices.
+
+    The combinations give the vector of Eq 24, i.e. Omega_r^4, and the paper's
+    Case 7 vector prints -W for motor 6 where n2' - n3' + n4' gives +W (E12)."""
+    W2p = PNPNPN.mixer(p)[1:3]
+    n = np.array([[1, -1, 1, 0, 0, 0], [1, 0, 0, 1, 0, 0], [0, 1, 0, 0, 1, 0], [-1, 1, 0, 0, 0, 1]], dtype=float)
+    np.testing.assert_allclose(W2p @ n.T, 0, atol=1e-20)
+    assert np.linalg.matrix_rank(n) == 4
+    np.testing.assert_array_equal(np.array([0, 1, 1, 1]) @ n, [0, 2, 0, 1, 1, 1])  # Case 3: 2 = (2^(1/4))^4
+    np.testing.assert_array_equal(np.array([0, 1, 0, 1]) @ n, [0, 1, 0, 1, 0, 1])  # Case 5
+    np.testing.assert_array_equal(np.array([1, 0, 0, 1]) @ n, [0, 0, 1, 0, 0, 1])  # Case 4
+    np.testing.assert_array_equal(np.array([0, 1, -1, 1]) @ n, [0, 0, 0, 1, -1, 1])  # Case 7 (printed ..., -1)
