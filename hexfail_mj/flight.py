@@ -4,7 +4,7 @@
 renders (see :mod:`hexfail_mj.video`) and computes no verdict (see
 :mod:`hexfail_mj.metrics`).
 
-Physics per step (timestep 1 ms by default, MuJoCo's RK4):
+Physics per step (timestep 1 ms, MuJoCo's Euler by default, RK4 on request):
 
 * rotor thrusts are the actuators' ctrl, clamped by MuJoCo to the
   actuator's ctrlrange; a killed motor gets ctrlrange [0, 0], so it produces
@@ -29,14 +29,19 @@ import mujoco
 import numpy as np
 
 from .controller import Controller, make_controller
+from .frames import mujoco_state, paper_states
 from .layout import PNPNPN, RotorLayout
 from .lqr import design_lqr
 from .model import load_model, rotor_ids
 from .params import HexParams
 
-__all__ = ["FlightConfig", "FlightRecord", "fly", "FlightConfigError", "END_REASONS"]
+__all__ = ["FlightConfig", "FlightRecord", "fly", "FlightConfigError", "END_REASONS", "INTEGRATORS"]
 
 END_REASONS = ("duration", "ground_contact", "attitude_lost")
+
+#: MuJoCo integrators by name: Euler (MuJoCo's default, semi-implicit) is the
+#: default here; RK4 reproduces the paper's EOM to 1e-7 m (tests/test_flight.py).
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4}
 
 
 class FlightConfigError(ValueError):
@@ -71,6 +76,8 @@ class FlightConfig:
         :func:`hexfail_mj.allocation.allocate`, :class:`Controller`.
     timestep_s : float
         Physics timestep [s].
+    integrator : {"euler", "rk4"}
+        MuJoCo integrator (see :data:`INTEGRATORS`).
     """
 
     failed: tuple[int, ...] = ()
@@ -85,6 +92,7 @@ class FlightConfig:
     yaw_policy: str = "release"
     position_frame: str = "heading"
     timestep_s: float = 0.001
+    integrator: str = "euler"
 
     def validate(self) -> None:
         """Raise :class:`FlightConfigError` with a one-line reason."""
@@ -108,6 +116,8 @@ class FlightConfig:
             )
         if len(set(self.failed)) != len(self.failed) or any(not 0 <= i < n for i in self.failed):
             raise FlightConfigError(f"failed rotors must be distinct indices 0..{n - 1}")
+        if self.integrator not in INTEGRATORS:
+            raise FlightConfigError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
         if len(self.x0) != 12:
             raise FlightConfigError("x0 must have 12 entries")
 
@@ -184,7 +194,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
         Gain; by default the healthy LQR of Section 5.1 for ``cfg.params``.
     model : MjModel, optional
         A model from :func:`hexfail_mj.model.load_model` for ``cfg.params``
-        (a fresh one is loaded otherwise; it is modified by the kill).
+        (a fresh one is loaded otherwise; the kill modifies it).
     """
     cfg.validate()
     p, layout = cfg.params, cfg.layout
@@ -193,15 +203,13 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
         K = design_lqr(p=p).K
     model = model if model is not None else load_model(p, layout)
     model.opt.timestep = cfg.timestep_s
+    model.opt.integrator = INTEGRATORS[cfg.integrator]
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "hover"))
     setpoint = np.array([0.0, 0.0, -cfg.altitude_m, 0.0])
-    from .frames import mujoco_state
-
     x_start = np.asarray(cfg.x0, dtype=float).copy()
     x_start[2] += setpoint[2]
-    qpos0, qvel0 = mujoco_state(x_start)
-    data.qpos[:7], data.qvel[:6] = qpos0, qvel0
+    data.qpos[:7], data.qvel[:6] = mujoco_state(x_start)
     healthy, failure = _controllers(cfg, K, setpoint)
 
     acts = rotor_ids(model, n)
@@ -213,164 +221,185 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     period = every * dt
     kill_step = int(round(cfg.at_s / dt)) if cfg.failed else -1
     switch_step = int(round((cfg.at_s + cfg.detect_delay_s) / dt)) if cfg.failed else -1
-    n_rec = n_steps // every + 1
 
-    t_rec = np.empty(n_rec)
-    x_rec = np.empty((n_rec, 12))
-    q_rec = np.empty((n_rec, 7))
-    wc_rec = np.empty((n_rec, n))
-    w_rec = np.empty((n_rec, n))
-    sat_rec = np.zeros(n_rec, dtype=bool)
+    # The loop records the raw state and the unclipped command Omega_r; the
+    # paper state, rotor speeds and saturation are derived after it.
+    lag = math.exp(-dt / p.motor_tau_s) if p.motor_tau_s > 0 else None
     events: list[tuple[float, str, str]] = []
 
-    b = p.b
+    b, Jr, KT, KD = p.b, p.J_r, p.K_T, p.K_D
+    rotor_physics = Jr > 0.0 or lag is not None  # rotor speeds matter beyond thrust
     spin_axis = layout.spin_axis_sign()
     alive = np.ones(n)
-    Jr, KT, KD = p.J_r, p.K_T, p.K_D
-    qpos, qvel, xfrc = data.qpos, data.qvel, data.xfrc_applied[body]
-    ctrl = data.ctrl
-    lo = model.actuator_ctrlrange[acts, 0]
-    hi = model.actuator_ctrlrange[acts, 1]
-    active = healthy
-    G, wr_bar, wr_max = active.G, active.omega_r_bar, active.omega_r_max
-    spinning = wr_bar > 0
-    wR_prev = None
+    qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
+    xfrc = data.xfrc_applied[body]
+    G, wr_bar, wr_max = healthy.G, healthy.omega_r_bar, healthy.omega_r_max
+    omega_lim = wr_max * wr_max
+    omega = healthy.omega_r_bar**2  # plant rotor speeds (used with J_r or lag)
+    omega_cmd = omega.copy()
+    r22 = 1.0
+    wR_prev = float(spin_axis @ omega)
     wR_dot = 0.0
-    omega = np.zeros(n)
-    lag = math.exp(-dt / p.motor_tau_s) if p.motor_tau_s > 0 else None
-    omega_lim = math.sqrt(p.thrust_max / b) if math.isfinite(p.thrust_max) else math.inf
-    if lag is not None:  # rotors start at the healthy trim speeds
-        omega = healthy.omega_r_bar**2
-        omega_cmd = omega.copy()
     end_reason = "duration"
-    k_rec = 0
-    atan2, asin, cos, sin, sqrt = math.atan2, math.asin, math.cos, math.sin, math.sqrt
-    two_pi = 2 * math.pi
-    sx, sy, sz, spsi = setpoint
-    frame_heading = active.position_frame == "heading"
-    dx = np.empty(12)
-    step = mujoco.mj_step
+    sx, sy, sz, spsi = setpoint.tolist()
+    heading = healthy.position_frame == "heading"
+    atan2, asin, cos, sin, sqrt, pi = math.atan2, math.asin, math.cos, math.sin, math.sqrt, math.pi
+    two_pi = 2 * pi
+    array, step = np.array, mujoco.mj_step
 
-    for k in range(n_steps + 1):
-        if k == kill_step:
+    minimum, maximum = np.minimum, np.maximum
+    q_list, v_list, wr_list, plant_list = [], [], [], []
+    # Euler: mj_step1 makes xmat current before the controller runs, mj_step2
+    # integrates (= mj_step). RK4 needs mj_step whole: R from the quaternion.
+    split = cfg.integrator == "euler"
+    step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+    xmat = data.xmat[body]
+    if split:
+        mujoco.mj_forward(model, data)
+    # segments between events, so that the inner loop tests nothing per step
+    bounds = sorted({0, n_steps + 1} | ({kill_step, switch_step} if cfg.failed else set()))
+    k = 0
+    for k0, k1 in zip(bounds[:-1], bounds[1:], strict=True):
+        if k0 == kill_step:
             for i in cfg.failed:
                 model.actuator_ctrlrange[acts[i]] = (0.0, 0.0)
-            lo = model.actuator_ctrlrange[acts, 0]
-            hi = model.actuator_ctrlrange[acts, 1]
             alive[list(cfg.failed)] = 0.0
-            wR_prev = None  # a dead motor's spin-down does not yaw the body
-            events.append((k * dt, "kill", ",".join(str(i + 1) for i in cfg.failed)))
-        if k == switch_step:
-            active = failure
-            G, wr_bar, spinning = active.G, active.omega_r_bar, active.omega_r_bar > 0
-            events.append((k * dt, "switch", f"{active.trim.yaw} trim, {active.allocation.kind}"))
-        # --- state in the paper's frames (frames.paper_state, inlined) ---
-        w, qx, qy, qz = qpos[3], qpos[4], qpos[5], qpos[6]
-        r00 = 1 - 2 * (qy * qy + qz * qz)
-        r01 = 2 * (qx * qy - w * qz)
-        r02 = 2 * (qx * qz + w * qy)
-        r10 = 2 * (qx * qy + w * qz)
-        r11 = 1 - 2 * (qx * qx + qz * qz)
-        r12 = 2 * (qy * qz - w * qx)
-        r20 = 2 * (qx * qz - w * qy)
-        r21 = 2 * (qy * qz + w * qx)
-        r22 = 1 - 2 * (qx * qx + qy * qy)
-        vx, vy, vz = qvel[0], qvel[1], qvel[2]
-        bu = r00 * vx + r10 * vy + r20 * vz
-        bv = -(r01 * vx + r11 * vy + r21 * vz)
-        bw = -(r02 * vx + r12 * vy + r22 * vz)
-        pr, qr, rr = qvel[3], -qvel[4], -qvel[5]
-        if k % every == 0:
-            phi = atan2(r21, r22)
-            theta = -asin(max(-1.0, min(1.0, -r20)))
-            psi = atan2(-r10, r00)
-            ex, ey, ez = qpos[0] - sx, -qpos[1] - sy, -qpos[2] - sz
-            if frame_heading:
-                c, s = cos(psi), sin(psi)
-                ex, ey = c * ex + s * ey, -s * ex + c * ey
-            dpsi = (psi - spsi + math.pi) % two_pi - math.pi
-            dx[:] = (ex, ey, ez, phi, theta, dpsi, bu, bv, bw, pr, qr, rr)
-            wr = wr_bar + G @ dx
-            sat = bool(((wr < 0.0) | (wr > wr_max))[spinning].any())
-            np.clip(wr, 0.0, wr_max, out=wr)
-            omega_cmd = wr * wr
-            if lag is None:
-                ctrl[:] = b * omega_cmd * omega_cmd
-                thrust = np.minimum(np.maximum(ctrl, lo), hi)
-                omega = np.sqrt(thrust / b) * alive
-                wR = float(spin_axis @ omega)
-                wR_dot = 0.0 if wR_prev is None else (wR - wR_prev) / period
-                wR_prev = wR
-            if k_rec < n_rec:
-                t_rec[k_rec] = k * dt
-                x_rec[k_rec] = (qpos[0], -qpos[1], -qpos[2], phi, theta, psi, bu, bv, bw, pr, qr, rr)
-                q_rec[k_rec] = qpos[:7]
-                wc_rec[k_rec] = omega_cmd
-                w_rec[k_rec] = omega
-                sat_rec[k_rec] = sat
-                k_rec += 1
-        elif k == kill_step and lag is None:
-            thrust = np.minimum(np.maximum(ctrl, lo), hi)
-            omega = np.sqrt(thrust / b) * alive
-            wR_prev = float(spin_axis @ omega)
-        if lag is not None:
-            # first-order motors, exact over one step; speed limits as the actuators'
-            target = np.minimum(omega_cmd, omega_lim) * alive
-            omega_dot = (target - omega) / p.motor_tau_s
-            omega = target + (omega - target) * lag
-            omega *= alive
-            ctrl[:] = b * omega * omega
-            wR_dot = float(spin_axis @ (omega_dot * alive))
-        if k == n_steps:
-            break
-        # --- Eq 8, 9, 15, 16 in the paper's body frame, then to MuJoCo's world ---
-        V = sqrt(bu * bu + bv * bv + bw * bw)
-        fu = -(KT + KD * V) * bu
-        fv = -(KT + KD * V) * bv
-        fw = -KD * V * bw
-        wR_now = float(spin_axis @ omega)
-        tx = -Jr * qr * wR_now
-        ty = Jr * pr * wR_now
-        tz = -Jr * wR_dot
-        # paper body -> MuJoCo body (P), then body -> world (R_mj)
-        fy, fz, ty_, tz_ = -fv, -fw, -ty, -tz
-        xfrc[0] = r00 * fu + r01 * fy + r02 * fz
-        xfrc[1] = r10 * fu + r11 * fy + r12 * fz
-        xfrc[2] = r20 * fu + r21 * fy + r22 * fz
-        xfrc[3] = r00 * tx + r01 * ty_ + r02 * tz_
-        xfrc[4] = r10 * tx + r11 * ty_ + r12 * tz_
-        xfrc[5] = r20 * tx + r21 * ty_ + r22 * tz_
-        step(model, data)
-        # --- end of flight: ground contact or loss of attitude ---
-        if data.ncon:
-            geom1, geom2 = data.contact.geom1, data.contact.geom2
-            if np.any((geom1 == floor) | (geom2 == floor)):
-                end_reason = "ground_contact"
-        if r22 < 0.0:  # body z below the horizon: tilt beyond 90 degrees
-            end_reason = "attitude_lost"
-        if end_reason != "duration":
-            events.append(((k + 1) * dt, end_reason, ""))
+            omega = omega * alive
+            wR_prev = float(spin_axis @ omega)  # a dead motor's spin-down does not yaw the body
+            events.append((k0 * dt, "kill", ",".join(str(i + 1) for i in cfg.failed)))
+        if k0 == switch_step:
+            G, wr_bar = failure.G, failure.omega_r_bar
+            events.append((k0 * dt, "switch", f"{failure.trim.yaw} trim, {failure.allocation.kind}"))
+        for k in range(k0, k1):
+            qp = qpos.tolist()
+            qv = qvel.tolist()
+            vx, vy, vz = qv[0], qv[1], qv[2]
+            if split:
+                r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat.tolist()
+            else:
+                w, qx, qy, qz = qp[3], qp[4], qp[5], qp[6]
+                xx, yy, zz2 = qx * qx, qy * qy, qz * qz
+                r00, r11, r22 = 1 - 2 * (yy + zz2), 1 - 2 * (xx + zz2), 1 - 2 * (xx + yy)
+                r01, r10 = 2 * (qx * qy - w * qz), 2 * (qx * qy + w * qz)
+                r02, r20 = 2 * (qx * qz + w * qy), 2 * (qx * qz - w * qy)
+                r12, r21 = 2 * (qy * qz - w * qx), 2 * (qy * qz + w * qx)
+            if every == 1 or k % every == 0:
+                # --- paper state (frames.paper_states, inlined for one state) ---
+                theta = asin(r20) if -1.0 < r20 < 1.0 else (pi / 2 if r20 > 0 else -pi / 2)
+                psi = atan2(-r10, r00)
+                ex, ey, ez = qp[0] - sx, -qp[1] - sy, -qp[2] - sz
+                if heading:
+                    c, s = cos(psi), sin(psi)
+                    ex, ey = c * ex + s * ey, c * ey - s * ex
+                # --- the paper's controller: Omega_r = trim + R_a M (-K dx), Figure 4 ---
+                wr = wr_bar + G @ array(
+                    (
+                        ex,
+                        ey,
+                        ez,
+                        atan2(r21, r22),
+                        theta,
+                        (psi - spsi + pi) % two_pi - pi,
+                        r00 * vx + r10 * vy + r20 * vz,
+                        -(r01 * vx + r11 * vy + r21 * vz),
+                        -(r02 * vx + r12 * vy + r22 * vz),
+                        qv[3],
+                        -qv[4],
+                        -qv[5],
+                    )
+                )
+                q_list.append(qp)
+                v_list.append(qv)
+                wr_list.append(wr)
+                om = maximum(minimum(wr, wr_max), 0.0)
+                om *= om  # Omega
+                if lag is None:
+                    if rotor_physics:
+                        omega = om * alive
+                        wR = float(spin_axis @ omega)
+                        wR_dot = (wR - wR_prev) / period  # Eq 16: speed steps spread over one period
+                        wR_prev = wR
+                    om *= om
+                    om *= b
+                    ctrl[:] = om  # thrust b Omega^2; MuJoCo clamps dead motors to 0
+                else:
+                    omega_cmd = om
+                    plant_list.append(omega)
+            if k == n_steps:
+                break
+            if lag is not None:
+                # first-order motors, exact over one step, within the speed limit
+                target = minimum(omega_cmd, omega_lim) * alive
+                wR_dot = float(spin_axis @ ((target - omega) * alive)) / p.motor_tau_s
+                omega = target + (omega - target) * lag
+                ctrl[:] = b * omega * omega
+            # --- Eq 8-9 in world coordinates: -(K_T + K_D V) v + K_T (v . z_b) z_b ---
+            V = sqrt(vx * vx + vy * vy + vz * vz)
+            kv = -(KT + KD * V)
+            vz_b = KT * (vx * r02 + vy * r12 + vz * r22)
+            xfrc[0] = kv * vx + vz_b * r02
+            xfrc[1] = kv * vy + vz_b * r12
+            xfrc[2] = kv * vz + vz_b * r22
+            if rotor_physics:
+                # Eq 15-16 in the paper's body frame (FRD), then FLU (P) and world (R_mj)
+                wR_now = float(spin_axis @ omega)
+                pr, qr = qv[3], -qv[4]
+                tx, ty_, tz_ = -Jr * qr * wR_now, -(Jr * pr * wR_now), Jr * wR_dot
+                xfrc[3] = r00 * tx + r01 * ty_ + r02 * tz_
+                xfrc[4] = r10 * tx + r11 * ty_ + r12 * tz_
+                xfrc[5] = r20 * tx + r21 * ty_ + r22 * tz_
+            if split:
+                step2(model, data)
+                step1(model, data)
+            else:
+                step(model, data)
+            # --- end of flight: ground contact or loss of attitude ---
+            if data.ncon:
+                con = data.contact
+                if np.any((con.geom1 == floor) | (con.geom2 == floor)):
+                    end_reason = "ground_contact"
+            if r22 < 0.0:  # body z below the horizon: tilt beyond 90 degrees
+                end_reason = "attitude_lost"
+            if end_reason != "duration":
+                events.append(((k + 1) * dt, end_reason, ""))
+                break
+        if end_reason != "duration" or k == n_steps:
             break
 
-    if end_reason != "duration" and k_rec < n_rec:
-        # final sample at the moment the flight ended
-        from .frames import paper_state
-
-        t_rec[k_rec] = data.time
-        x_rec[k_rec] = paper_state(qpos, qvel)
-        q_rec[k_rec] = qpos[:7]
-        wc_rec[k_rec] = wc_rec[k_rec - 1]
-        w_rec[k_rec] = omega
-        sat_rec[k_rec] = sat_rec[k_rec - 1]
-        k_rec += 1
+    j = len(q_list)
+    q_rec = np.array(q_list).reshape(-1, len(qpos))[:, :7]
+    v_rec = np.array(v_list).reshape(-1, len(qvel))[:, :6]
+    wr_rec = np.array(wr_list).reshape(-1, n)
+    plant_rec = np.array(plant_list).reshape(-1, n) if lag is not None else None
+    if end_reason != "duration":
+        # one last sample at the moment the flight ended
+        q_rec = np.vstack([q_rec, qpos[:7]])
+        v_rec = np.vstack([v_rec, qvel[:6]])
+        wr_rec = np.vstack([wr_rec, wr_rec[-1]])
+        if plant_rec is not None:
+            plant_rec = np.vstack([plant_rec, omega])
+        j += 1
+    t_s = np.arange(j) * period
+    if end_reason != "duration":
+        t_s[-1] = data.time
+    wr_rec = wr_rec[:j]
+    saturated = np.any((wr_rec < 0.0) | (wr_rec > wr_max), axis=1)
+    omega_cmd_rec = np.clip(wr_rec, 0.0, wr_max) ** 2
+    if plant_rec is None:
+        dead = np.zeros((j, n), dtype=bool)
+        if cfg.failed:
+            dead[np.ix_(np.arange(j) * every >= kill_step, list(cfg.failed))] = True
+        omega_rec = np.where(dead, 0.0, omega_cmd_rec)
+    else:
+        omega_rec = plant_rec
     return FlightRecord(
         config=cfg,
-        t_s=t_rec[:k_rec].copy(),
-        x=x_rec[:k_rec].copy(),
-        qpos=q_rec[:k_rec].copy(),
-        omega_cmd=wc_rec[:k_rec].copy(),
-        omega=w_rec[:k_rec].copy(),
-        saturated=sat_rec[:k_rec].copy(),
+        t_s=t_s,
+        x=paper_states(q_rec, v_rec),
+        qpos=q_rec,
+        omega_cmd=omega_cmd_rec,
+        omega=omega_rec,
+        saturated=saturated,
         events=tuple(events),
         end_reason=end_reason,
         setpoint=setpoint,

@@ -22,7 +22,7 @@ import numpy as np
 
 from .dynamics import rotation_b2i
 
-__all__ = ["P", "paper_state", "mujoco_state", "quat_to_paper_rotation", "paper_rotation_to_quat"]
+__all__ = ["P", "paper_state", "paper_states", "mujoco_state", "quat_to_paper_rotation", "paper_rotation_to_quat"]
 
 #: Rotation taking MuJoCo (FLU / z-up) coordinates to the paper's (FRD / NED).
 P = np.diag([1.0, -1.0, -1.0])
@@ -61,14 +61,11 @@ def paper_rotation_to_quat(R_b2i: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q) * (1 if q[0] >= 0 else -1)
 
 
-def paper_state(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
-    """Paper state x (12,) from a free joint's qpos (7) and qvel (6).
-
-    The controller's hot loop inlines this same arithmetic (see
-    hexfail_mj.flight); tests keep the two equal.
-    """
-    w, qx, qy, qz = qpos[3], qpos[4], qpos[5], qpos[6]
-    # R_mj entries needed, then R_paper = P R_mj P: flip signs of rows/cols 1, 2 once.
+def paper_states(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    """Paper states (N, 12) from free-joint qpos (N, 7) and qvel (N, 6), vectorised."""
+    qpos, qvel = np.atleast_2d(qpos), np.atleast_2d(qvel)
+    w, qx, qy, qz = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
+    # MuJoCo rotation R_mj (body FLU -> world z-up)
     r00 = 1 - 2 * (qy * qy + qz * qz)
     r01 = 2 * (qx * qy - w * qz)
     r02 = 2 * (qx * qz + w * qy)
@@ -78,17 +75,26 @@ def paper_state(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
     r20 = 2 * (qx * qz - w * qy)
     r21 = 2 * (qy * qz + w * qx)
     r22 = 1 - 2 * (qx * qx + qy * qy)
-    # paper R = P R_mj P: entries (i, j) times sign_i * sign_j with signs (+, -, -)
-    R10, R00, R20, R21, R22 = -r10, r00, -r20, r21, r22
-    phi = math.atan2(R21, R22)
-    theta = -math.asin(max(-1.0, min(1.0, R20)))
-    psi = math.atan2(R10, R00)
-    # body velocity in FLU: R_mj^T v_world, then P
-    vx, vy, vz = qvel[0], qvel[1], qvel[2]
-    bu = r00 * vx + r10 * vy + r20 * vz
-    bv = r01 * vx + r11 * vy + r21 * vz
-    bw = r02 * vx + r12 * vy + r22 * vz
-    return np.array([qpos[0], -qpos[1], -qpos[2], phi, theta, psi, bu, -bv, -bw, qvel[3], -qvel[4], -qvel[5]])
+    # paper R = P R_mj P: entry (i, j) times s_i s_j with s = (+, -, -)
+    phi = np.arctan2(r21, r22)
+    theta = -np.arcsin(np.clip(-r20, -1.0, 1.0))
+    psi = np.arctan2(-r10, r00)
+    vx, vy, vz = qvel[:, 0], qvel[:, 1], qvel[:, 2]
+    bu = r00 * vx + r10 * vy + r20 * vz  # R_mj^T v_world, then P
+    bv = -(r01 * vx + r11 * vy + r21 * vz)
+    bw = -(r02 * vx + r12 * vy + r22 * vz)
+    return np.column_stack(
+        [qpos[:, 0], -qpos[:, 1], -qpos[:, 2], phi, theta, psi, bu, bv, bw, qvel[:, 3], -qvel[:, 4], -qvel[:, 5]]
+    )
+
+
+def paper_state(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    """Paper state x (12,) from a free joint's qpos (7) and qvel (6).
+
+    The flight's hot loop inlines this arithmetic for one state; tests keep
+    the two equal.
+    """
+    return paper_states(np.asarray(qpos)[None, :7], np.asarray(qvel)[None, :6])[0]
 
 
 def mujoco_state(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

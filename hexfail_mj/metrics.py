@@ -26,7 +26,20 @@ import numpy as np
 
 from .flight import FlightRecord
 
-__all__ = ["flight_metrics", "verdict", "VERDICTS", "HOLD_M", "LOST_M", "YAW_RATE_HELD", "HEADING_HELD"]
+__all__ = [
+    "flight_metrics",
+    "verdict",
+    "verdict_of",
+    "metrics_dict",
+    "position_error",
+    "tilt_deg",
+    "heading_error",
+    "VERDICTS",
+    "HOLD_M",
+    "LOST_M",
+    "YAW_RATE_HELD",
+    "HEADING_HELD",
+]
 
 VERDICTS = ("recovered", "yaw_sacrificed", "lost")
 HOLD_M = 0.25
@@ -35,10 +48,34 @@ YAW_RATE_HELD = 0.05
 HEADING_HELD = math.radians(3.0)
 
 
-def _tilt_deg(x: np.ndarray) -> np.ndarray:
-    """Angle between body k and the vertical: cos(tilt) = cos(phi) cos(theta)."""
-    c = np.clip(np.cos(x[:, 3]) * np.cos(x[:, 4]), -1.0, 1.0)
+def position_error(x: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
+    """|position - setpoint| [m] over the last axis of x (..., 12)."""
+    d = x[..., 0:3] - np.asarray(setpoint)[..., 0:3]
+    return np.sqrt(np.sum(d * d, axis=-1))
+
+
+def tilt_deg(x: np.ndarray) -> np.ndarray:
+    """Angle between body k and the vertical [deg]: cos(tilt) = cos(phi) cos(theta)."""
+    c = np.clip(np.cos(x[..., 3]) * np.cos(x[..., 4]), -1.0, 1.0)
     return np.degrees(np.arccos(c))
+
+
+def heading_error(x: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
+    """psi - psi_setpoint wrapped to (-pi, pi]."""
+    return (x[..., 5] - np.asarray(setpoint)[..., 3] + np.pi) % (2 * np.pi) - np.pi
+
+
+def metrics_dict(max_err, final_err, max_tilt, final_r, final_heading, peak, saturated_s) -> dict[str, float]:
+    """The metrics of one flight, by name (what fly --json prints)."""
+    return {
+        "max_position_error_m": float(max_err),
+        "final_position_error_m": float(final_err),
+        "max_tilt_deg": float(max_tilt),
+        "final_yaw_rate_rad_s": float(final_r),
+        "final_heading_error_rad": float(final_heading),
+        "peak_rotor_speed_rad_s": float(peak),
+        "saturated_s": float(saturated_s),
+    }
 
 
 def flight_metrics(rec: FlightRecord) -> dict[str, float]:
@@ -46,33 +83,36 @@ def flight_metrics(rec: FlightRecord) -> dict[str, float]:
 
     Keys: max_position_error_m, final_position_error_m, max_tilt_deg,
     final_yaw_rate_rad_s, final_heading_error_rad, peak_rotor_speed_rad_s,
-    saturated_s.
+    saturated_s. A campaign reduces the same quantities step by step
+    (:class:`hexfail_mj.campaign.RunningMetrics`).
     """
-    after = rec.t_s >= (rec.config.at_s if rec.config.failed else 0.0)
+    after = rec.t_s >= (rec.config.at_s if rec.config.failed else 0.0) - 1e-9
     if not after.any():
         after[-1] = True
     x = rec.x[after]
-    err = np.linalg.norm(x[:, 0:3] - rec.setpoint[None, 0:3], axis=1)
     period = 1.0 / rec.config.control_rate_hz
-    heading = math.remainder(float(x[-1, 5] - rec.setpoint[3]), 2 * math.pi)
-    return {
-        "max_position_error_m": float(err.max()),
-        "final_position_error_m": float(err[-1]),
-        "max_tilt_deg": float(_tilt_deg(x).max()),
-        "final_yaw_rate_rad_s": float(x[-1, 11]),
-        "final_heading_error_rad": heading,
-        "peak_rotor_speed_rad_s": float(rec.omega[after].max()),
-        "saturated_s": float(rec.saturated[after].sum() * period),
-    }
+    return metrics_dict(
+        position_error(x, rec.setpoint).max(),
+        position_error(x[-1], rec.setpoint),
+        tilt_deg(x).max(),
+        x[-1, 11],
+        heading_error(x[-1], rec.setpoint),
+        rec.omega[after].max(),
+        rec.saturated[after].sum() * period,
+    )
 
 
-def verdict(rec: FlightRecord, metrics: dict[str, float] | None = None) -> str:
-    """recovered / yaw_sacrificed / lost (see module docstring)."""
-    m = metrics or flight_metrics(rec)
-    if rec.end_reason != "duration":
+def verdict_of(m: dict[str, float], end_reason: str) -> str:
+    """recovered / yaw_sacrificed / lost from the metrics (see module docstring)."""
+    if end_reason != "duration":
         return "lost"
     if m["final_position_error_m"] > HOLD_M or m["max_position_error_m"] > LOST_M:
         return "lost"
     if abs(m["final_yaw_rate_rad_s"]) <= YAW_RATE_HELD and abs(m["final_heading_error_rad"]) <= HEADING_HELD:
         return "recovered"
     return "yaw_sacrificed"
+
+
+def verdict(rec: FlightRecord, metrics: dict[str, float] | None = None) -> str:
+    """recovered / yaw_sacrificed / lost of a flight record."""
+    return verdict_of(metrics or flight_metrics(rec), rec.end_reason)

@@ -21,7 +21,7 @@
   -->
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.001" integrator="RK4"/>
+  <option timestep="0.001"/>
 
   <default>
     <default class="hexacopter">

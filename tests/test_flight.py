@@ -23,7 +23,7 @@ def test_mujoco_matches_eom_rk4(p, case):
     scipy's DOP853 on A1-A12 agree to 1e-7 m over 2 s. The residual (~1e-8 m)
     is the drag and gyroscopic torque that MuJoCo holds over each 1 ms step."""
     failed = PAPER_CASES[case]
-    rec = fly(FlightConfig(failed=failed, at_s=0.0, duration_s=2.0, x0=tuple(PAPER_X0), params=p))
+    rec = fly(FlightConfig(failed=failed, at_s=0.0, duration_s=2.0, x0=tuple(PAPER_X0), params=p, integrator="rk4"))
     c = make_controller(failed, p, setpoint=(0, 0, -2.0, 0))
     eom = simulate_nonlinear(c, p, PAPER_X0, 2.0, control_rate_hz=1000, rtol=1e-12, atol=1e-13)
     assert len(eom.t_s) == len(rec.t_s)
@@ -33,11 +33,9 @@ def test_mujoco_matches_eom_rk4(p, case):
 
 
 def test_mujoco_euler_integrator_close_to_eom(p):
-    """With MuJoCo's default (semi-implicit Euler) integrator the first-order
-    error at 1 ms stays below 1 mm over 2 s of Case 3."""
-    model = load_model(p)
-    model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    rec = fly(FlightConfig(failed=(0, 2), at_s=0.0, duration_s=2.0, x0=tuple(PAPER_X0)), model=model)
+    """With MuJoCo's default (semi-implicit Euler) integrator, the default here,
+    the first-order error at 1 ms stays below 1 mm over 2 s of Case 3."""
+    rec = fly(FlightConfig(failed=(0, 2), at_s=0.0, duration_s=2.0, x0=tuple(PAPER_X0)))
     c = make_controller((0, 2), p, setpoint=(0, 0, -2.0, 0))
     eom = simulate_nonlinear(c, p, PAPER_X0, 2.0, control_rate_hz=1000, rtol=1e-10, atol=1e-12)
     err = np.abs(rec.x[:, 0:3] - eom.x[:, 0:3]).max()
@@ -115,6 +113,29 @@ def test_detect_delay_hurts(p):
     assert late["max_tilt_deg"] > now["max_tilt_deg"] + 1.0
 
 
+def test_euler_and_rk4_same_verdicts():
+    """The default integrator does not change a verdict (Cases 3 and 4, 10 s)."""
+    for failed in ((0, 2), (0, 1)):
+        e = fly(FlightConfig(failed=failed))
+        r = fly(FlightConfig(failed=failed, integrator="rk4"))
+        assert verdict(e) == verdict(r)
+        assert abs(flight_metrics(e)["final_position_error_m"] - flight_metrics(r)["final_position_error_m"]) < 0.05
+
+
+def test_inlined_state_equals_frames(p):
+    """The hot loop's inlined state conversion and control law equal the library's:
+    the recorded command is reproduced from the recorded state (frames.paper_states)
+    by Controller.rotor_speeds, before and after the kill, spinning or not."""
+    from hexfail_mj.controller import make_controller
+
+    rec = fly(FlightConfig(failed=(0, 2, 4), duration_s=4.0))
+    healthy = make_controller((), p, setpoint=rec.setpoint)
+    failed = make_controller((0, 2, 4), p, setpoint=rec.setpoint)
+    for i, c in ((500, healthy), (1999, healthy), (2000, failed), (3999, failed)):
+        np.testing.assert_allclose(rec.omega_cmd[i], c.rotor_speeds(rec.x[i]), rtol=1e-10, atol=1e-9)
+    assert abs(rec.x[3999, 11]) > 10  # spinning fast by then
+
+
 def test_determinism(p):
     cfg = FlightConfig(failed=(0, 2, 4), duration_s=3.0)
     a, b = fly(cfg), fly(cfg)
@@ -160,6 +181,7 @@ def test_trim_respects_rotor_limit():
     [
         (dict(at_s=-1.0), "at_s"),
         (dict(failed=(0,), at_s=11.0), "beyond the duration"),
+        (dict(integrator="rk45"), "integrator"),
         (dict(duration_s=0.0), "duration"),
         (dict(control_rate_hz=300.0), "must divide"),
         (dict(failed=(6,)), "distinct indices"),

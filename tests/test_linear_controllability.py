@@ -188,6 +188,5 @@ def test_A18_A19_are_B_times_W(p):
     b, l, d, r3 = p.b, p.l, p.d, np.sqrt(3)
     np.testing.assert_allclose(Bw[8], -4 * b * w3 / p.m, rtol=1e-12)  # A18
     np.testing.assert_allclose(Bw[9], np.array([2, 4, 2, -2, -4, -2]) * b * l * w3 / p.Ixx, rtol=1e-12)
-    np.testing.assert_allclose(Bw[10], np.array([2, 0, -2, -2, 0, 2]) * r3 * b * l * w3 / p.Iyy, rtol=1e-12,
-                               atol=1e-12)
+    np.testing.assert_allclose(Bw[10], np.array([2, 0, -2, -2, 0, 2]) * r3 * b * l * w3 / p.Iyy, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(Bw[11], np.array([4, -4, 4, -4, 4, -4]) * d * w3 / p.Izz, rtol=1e-12)
