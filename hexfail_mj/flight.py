@@ -78,6 +78,10 @@ class FlightConfig:
         Physics timestep [s].
     integrator : {"euler", "rk4"}
         MuJoCo integrator (see :data:`INTEGRATORS`).
+    disturbance_torque_nm : tuple of 3 floats
+        A constant torque in the paper's body frame (FRD) [N m], e.g. a
+        centre of mass off the rotor plane's centre (1e-3 N m is 0.04 mm).
+        Not in the paper; 0 by default, drawn per run by campaigns.
     """
 
     failed: tuple[int, ...] = ()
@@ -93,6 +97,7 @@ class FlightConfig:
     position_frame: str = "heading"
     timestep_s: float = 0.001
     integrator: str = "euler"
+    disturbance_torque_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def validate(self) -> None:
         """Raise :class:`FlightConfigError` with a one-line reason."""
@@ -118,6 +123,8 @@ class FlightConfig:
             raise FlightConfigError(f"failed rotors must be distinct indices 0..{n - 1}")
         if self.integrator not in INTEGRATORS:
             raise FlightConfigError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
+        if len(self.disturbance_torque_nm) != 3 or not all(math.isfinite(v) for v in self.disturbance_torque_nm):
+            raise FlightConfigError("disturbance_torque_nm must be 3 finite numbers")
         if len(self.x0) != 12:
             raise FlightConfigError("x0 must have 12 entries")
 
@@ -229,6 +236,8 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
 
     b, Jr, KT, KD = p.b, p.J_r, p.K_T, p.K_D
     rotor_physics = Jr > 0.0 or lag is not None  # rotor speeds matter beyond thrust
+    dist_x, dist_y, dist_z = cfg.disturbance_torque_nm  # FRD
+    disturbed = any(cfg.disturbance_torque_nm)
     spin_axis = layout.spin_axis_sign()
     alive = np.ones(n)
     qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
@@ -340,11 +349,14 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
             xfrc[0] = kv * vx + vz_b * r02
             xfrc[1] = kv * vy + vz_b * r12
             xfrc[2] = kv * vz + vz_b * r22
-            if rotor_physics:
-                # Eq 15-16 in the paper's body frame (FRD), then FLU (P) and world (R_mj)
-                wR_now = float(spin_axis @ omega)
+            if rotor_physics or disturbed:
+                # Eq 15-16 (and the disturbance) in the paper's body frame (FRD),
+                # then FLU (P) and world (R_mj)
+                wR_now = float(spin_axis @ omega) if rotor_physics else 0.0
                 pr, qr = qv[3], -qv[4]
-                tx, ty_, tz_ = -Jr * qr * wR_now, -(Jr * pr * wR_now), Jr * wR_dot
+                tx = -Jr * qr * wR_now + dist_x
+                ty_ = -(Jr * pr * wR_now + dist_y)
+                tz_ = Jr * wR_dot - dist_z
                 xfrc[3] = r00 * tx + r01 * ty_ + r02 * tz_
                 xfrc[4] = r10 * tx + r11 * ty_ + r12 * tz_
                 xfrc[5] = r20 * tx + r21 * ty_ + r22 * tz_
@@ -358,7 +370,8 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
                 con = data.contact
                 if np.any((con.geom1 == floor) | (con.geom2 == floor)):
                     end_reason = "ground_contact"
-            if r22 < 0.0:  # body z below the horizon: tilt beyond 90 degrees
+            # body z below the horizon (tilt beyond 90 degrees), on the new state
+            if (xmat[8] if split else 1.0 - 2.0 * (qpos[4] * qpos[4] + qpos[5] * qpos[5])) < 0.0:
                 end_reason = "attitude_lost"
             if end_reason != "duration":
                 events.append(((k + 1) * dt, end_reason, ""))

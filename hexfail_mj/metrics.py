@@ -32,6 +32,7 @@ __all__ = [
     "verdict_of",
     "metrics_dict",
     "position_error",
+    "speed",
     "tilt_deg",
     "heading_error",
     "VERDICTS",
@@ -65,11 +66,19 @@ def heading_error(x: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
     return (x[..., 5] - np.asarray(setpoint)[..., 3] + np.pi) % (2 * np.pi) - np.pi
 
 
-def metrics_dict(max_err, final_err, max_tilt, final_r, final_heading, peak, saturated_s) -> dict[str, float]:
+def speed(x: np.ndarray) -> np.ndarray:
+    """|V| [m/s] (the body-frame u, v, w have the same norm as the NED velocity)."""
+    return np.sqrt(np.sum(x[..., 6:9] * x[..., 6:9], axis=-1))
+
+
+def metrics_dict(
+    max_err, final_err, max_tilt, final_r, final_heading, peak, saturated_s, drift=0.0
+) -> dict[str, float]:
     """The metrics of one flight, by name (what fly --json prints)."""
     return {
         "max_position_error_m": float(max_err),
         "final_position_error_m": float(final_err),
+        "final_speed_m_s": float(drift),
         "max_tilt_deg": float(max_tilt),
         "final_yaw_rate_rad_s": float(final_r),
         "final_heading_error_rad": float(final_heading),
@@ -99,6 +108,7 @@ def flight_metrics(rec: FlightRecord) -> dict[str, float]:
         heading_error(x[-1], rec.setpoint),
         rec.omega[after].max(),
         rec.saturated[after].sum() * period,
+        speed(x[-1]),
     )
 
 
