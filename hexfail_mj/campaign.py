@@ -361,7 +361,10 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def _table(rows) -> str:
-    head = f"{'failed':<12} {'class':<15} {'runs':>5} {'recov':>6} {'yaw':>6} {'lost':>6}   {'err p50/p95 [m]':>17}   {'tilt p50/p95 [deg]':>18}   {'peak p50/p95 [rad/s]':>20}"
+    head = (
+        f"{'failed':<12} {'class':<15} {'runs':>5} {'recov':>6} {'yaw':>6} {'lost':>6}   "
+        f"{'err p50/p95 [m]':>17}   {'tilt p50/p95 [deg]':>18}   {'peak p50/p95 [rad/s]':>20}"
+    )
     lines = [head]
     for r in rows:
         e, t, w = r["max_position_error_m"], r["max_tilt_deg"], r["peak_rotor_speed_rad_s"]

@@ -72,13 +72,13 @@ def speed(x: np.ndarray) -> np.ndarray:
 
 
 def metrics_dict(
-    max_err, final_err, max_tilt, final_r, final_heading, peak, saturated_s, drift=0.0
+    max_err, final_err, max_tilt, final_r, final_heading, peak, saturated_s, final_speed=0.0
 ) -> dict[str, float]:
     """The metrics of one flight, by name (what fly --json prints)."""
     return {
         "max_position_error_m": float(max_err),
         "final_position_error_m": float(final_err),
-        "final_speed_m_s": float(drift),
+        "final_speed_m_s": float(final_speed),
         "max_tilt_deg": float(max_tilt),
         "final_yaw_rate_rad_s": float(final_r),
         "final_heading_error_rad": float(final_heading),
