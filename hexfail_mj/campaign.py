@@ -94,39 +94,55 @@ def draw_scenarios(cfg: CampaignConfig, timestep_s: float = 0.001) -> list[Scena
 
 
 class RunningMetrics:
-    """The reductions of :func:`hexfail_mj.metrics.flight_metrics`, over many runs at once."""
+    """The reductions of :func:`hexfail_mj.metrics.flight_metrics`, over many runs at once.
+
+    Monotone stand-ins are kept per step (squared error, 1 - cos phi cos theta)
+    and turned into metres and degrees once, at the end.
+    """
 
     def __init__(self, n: int, setpoint: np.ndarray, period_s: float):
         self.setpoint = setpoint
         self.period_s = period_s
-        self.max_err = np.zeros(n)
-        self.max_tilt = np.zeros(n)
+        self.max_err2 = np.zeros(n)
+        self.min_cos_tilt = np.ones(n)
         self.peak = np.zeros(n)
         self.sat = np.zeros(n)
         self.last_x = np.zeros((n, 12))
 
     def update(self, idx, x, omega, saturated, counting) -> None:
         """Add one control sample of the runs ``idx`` (only where ``counting``: after the kill)."""
-        from .metrics import position_error, tilt_deg
-
-        if not counting.any():
-            return
-        i = idx[counting]
-        xs = x[counting]
-        np.maximum.at(self.max_err, i, position_error(xs, self.setpoint))
-        np.maximum.at(self.max_tilt, i, tilt_deg(xs))
-        np.maximum.at(self.peak, i, omega[counting].max(axis=1))
-        self.sat[i] += saturated[counting]
-        self.last_x[i] = xs
+        if not counting.all():
+            if not counting.any():
+                return
+            if idx is None:
+                idx = np.flatnonzero(counting)
+            else:
+                idx = idx[counting]
+            x, omega, saturated = x[counting], omega[counting], saturated[counting]
+        d = x[:, 0:3] - self.setpoint[0:3]
+        err2 = np.einsum("ij,ij->i", d, d)
+        cos_tilt = np.cos(x[:, 3]) * np.cos(x[:, 4])
+        if idx is None:
+            np.maximum(self.max_err2, err2, out=self.max_err2)
+            np.minimum(self.min_cos_tilt, cos_tilt, out=self.min_cos_tilt)
+            np.maximum(self.peak, omega.max(axis=1), out=self.peak)
+            self.sat += saturated
+            self.last_x[:] = x
+        else:
+            self.max_err2[idx] = np.maximum(self.max_err2[idx], err2)
+            self.min_cos_tilt[idx] = np.minimum(self.min_cos_tilt[idx], cos_tilt)
+            self.peak[idx] = np.maximum(self.peak[idx], omega.max(axis=1))
+            self.sat[idx] += saturated
+            self.last_x[idx] = x
 
     def metrics(self, i: int) -> dict[str, float]:
         from .metrics import heading_error, metrics_dict, position_error, speed
 
         x = self.last_x[i]
         return metrics_dict(
-            self.max_err[i],
+            np.sqrt(self.max_err2[i]),
             position_error(x, self.setpoint),
-            self.max_tilt[i],
+            np.degrees(np.arccos(np.clip(self.min_cos_tilt[i], -1.0, 1.0))),
             x[11],
             heading_error(x, self.setpoint),
             self.peak[i],
@@ -135,26 +151,31 @@ class RunningMetrics:
         )
 
 
-def _paper_states_from_xmat(qpos, qvel, R):
-    """Vectorised paper state from qpos (N, 7), qvel (N, 6) and a current xmat (N, 9)."""
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = R.T
-    vx, vy, vz = qvel[:, 0], qvel[:, 1], qvel[:, 2]
-    return np.column_stack(
-        [
-            qpos[:, 0],
-            -qpos[:, 1],
-            -qpos[:, 2],
-            np.arctan2(r21, r22),
-            np.arcsin(np.clip(r20, -1.0, 1.0)),
-            np.arctan2(-r10, r00),
-            r00 * vx + r10 * vy + r20 * vz,
-            -(r01 * vx + r11 * vy + r21 * vz),
-            -(r02 * vx + r12 * vy + r22 * vz),
-            qvel[:, 3],
-            -qvel[:, 4],
-            -qvel[:, 5],
-        ]
-    )
+def _ra(c) -> np.ndarray:
+    """Diagonal of R_a for a controller's trim."""
+    from .trim import failure_mask
+
+    return failure_mask(c.trim.failed, c.omega_r_bar.size)
+
+
+def _paper_states_from_xmat(qpos, qvel, R, out=None):
+    """Vectorised paper state from qpos (N, 7), qvel (N, 6) and a current xmat (N, 9).
+
+    The same arithmetic as frames.paper_states, from MuJoCo's rotation matrix;
+    ``out`` (N, 12) is filled in place when given.
+    """
+    X = np.empty((qpos.shape[0], 12)) if out is None else out
+    Rm = R.reshape(-1, 3, 3)
+    np.negative(qpos[:, 0:3], out=X[:, 0:3])
+    X[:, 0] = qpos[:, 0]
+    np.arctan2(R[:, 7], R[:, 8], out=X[:, 3])
+    np.arcsin(np.clip(R[:, 6], -1.0, 1.0), out=X[:, 4])
+    np.arctan2(-R[:, 3], R[:, 0], out=X[:, 5])
+    np.einsum("nji,nj->ni", Rm, qvel[:, 0:3], out=X[:, 6:9])  # R^T v: body FLU velocity
+    X[:, 7:9] *= -1.0
+    np.negative(qvel[:, 3:6], out=X[:, 9:12])
+    X[:, 9] = qvel[:, 3]
+    return X
 
 
 @dataclasses.dataclass
@@ -172,13 +193,19 @@ class BatchResult:
 def run_batch(
     scenarios, duration_s=10.0, threads=0, p=None, progress=None, altitude_m=2.0, detect_delay_s=0.0
 ) -> BatchResult:
-    """Fly all scenarios together in one ``mujoco.batch.Batch``.
+    """Fly all scenarios together in one ``mujoco.batch.Batch`` on ``threads`` threads (0: all cores).
 
     The controller is the paper's (healthy LQR gain, re-trim and allocation
-    per failure set, heading-frame position error), vectorised; the physics is
-    that of :func:`hexfail_mj.flight.fly` with Euler at 1 ms and control at
-    1 kHz. ``progress(fraction)`` is called now and then.
+    per failure set, heading-frame position error), vectorised over the runs
+    and evaluated between Batch steps; the physics is that of
+    :func:`hexfail_mj.flight.fly` with Euler at 1 ms and control at 1 kHz.
+    ``progress(fraction)`` is called now and then.
     """
+    return _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_delay_s)
+
+
+def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_delay_s) -> BatchResult:
+    """One Batch of scenarios, stepped with the vectorised controller (see run_batch)."""
     import mujoco
     from mujoco.batch import Batch
 
@@ -202,10 +229,18 @@ def run_batch(
             per_set[s.failed] = (
                 make_controller(s.failed, p, K=K, setpoint=setpoint, best_effort=True) if s.failed else healthy
             )
-    G = np.broadcast_to(healthy.G, (N, *healthy.G.shape)).copy()
+
+    # Omega_r = trim + R_a M (-K dx): K is common, so u_c = -K dx is one product
+    # for all runs and only the 6 x 4 allocations R_a M differ per run
+    def ram(c):
+        return np.diag(_ra(c)) @ c.allocation.M
+
+    minusK_T = (-K).T.copy()
+    A_pre = np.broadcast_to(ram(healthy), (N, 6, 4)).copy()
+    A_post = np.stack([ram(per_set[s.failed]) for s in scenarios])
     wr_bar = np.broadcast_to(healthy.omega_r_bar, (N, healthy.omega_r_bar.size)).copy()
-    G_post = np.stack([per_set[s.failed].G for s in scenarios])
     wr_post = np.stack([per_set[s.failed].omega_r_bar for s in scenarios])
+    A_act = A_pre
     wr_max = healthy.omega_r_max
     n_steps = int(round(duration_s / dt))
     kill = np.array([int(round(s.at_s / dt)) if s.failed else n_steps + 2 for s in scenarios])
@@ -242,6 +277,7 @@ def run_batch(
     tau_flu = np.array([s.torque_nm for s in scenarios]) * np.array([1.0, -1.0, -1.0])  # FRD -> FLU
     disturbed = bool(np.any(tau_flu))
     acc = RunningMetrics(N, setpoint, dt)
+    X_buf = np.empty((N, 12))
     alive = np.ones((N, acts.size))
     done = np.zeros(N, dtype=bool)
     end_reason = np.array(["duration"] * N, dtype=object)
@@ -262,36 +298,48 @@ def run_batch(
                     alive[j, failed] = 0.0
             if k in switch_at:  # the controller learns of the failure
                 i = np.array(switch_at[k])
-                G[i], wr_bar[i] = G_post[i], wr_post[i]
-            live = ids[~done]
+                A_act[i], wr_bar[i] = A_post[i], wr_post[i]
+            all_live = not done.any()
+            live = ids if all_live else ids[~done]
             if live.size == 0:
                 break
-            q, v, R = qpos[live], qvel[live], xmat[live, body]
-            x = _paper_states_from_xmat(q, v, R)
+            x = _paper_states_from_xmat(qpos, qvel, xmat[:, body], X_buf)
             # --- the paper's controller, vectorised (controller.Controller.rotor_speeds) ---
             c, s_ = np.cos(x[:, 5]), np.sin(x[:, 5])
             ex, ey = x[:, 0] - sx, x[:, 1] - sy
-            dx = x.copy()
-            dx[:, 0], dx[:, 1], dx[:, 2] = c * ex + s_ * ey, c * ey - s_ * ex, x[:, 2] - sz
-            dx[:, 5] = (x[:, 5] - spsi + np.pi) % (2 * np.pi) - np.pi
-            wr = wr_bar[live] + np.einsum("nij,nj->ni", G[live], dx)
+            x0_, x1_ = c * ex + s_ * ey, c * ey - s_ * ex
+            psi = x[:, 5].copy()
+            x[:, 0], x[:, 1], x[:, 2] = x0_, x1_, x[:, 2] - sz  # now Delta x (heading frame)
+            x[:, 5] = (psi - spsi + np.pi) % (2 * np.pi) - np.pi
+            u_c = x @ minusK_T
+            wr = wr_bar + np.einsum("nij,nj->ni", A_act, u_c)
             saturated = ((wr < 0.0) | (wr > wr_max)).any(axis=1)
-            om = np.clip(wr, 0.0, wr_max) ** 2
-            acc.update(live, x, om * alive[live], saturated, k >= count_from[live])
-            sat_prev[live] = saturated
+            om = np.clip(wr, 0.0, wr_max)
+            om *= om
+            # the metrics want the state itself: restore position and heading
+            x[:, 0], x[:, 1], x[:, 2], x[:, 5] = qpos[:, 0], -qpos[:, 1], -qpos[:, 2], psi
+            counting = k >= count_from
+            if all_live:
+                acc.update(None, x, om * alive, saturated, counting)
+            else:
+                acc.update(live, x[live], (om * alive)[live], saturated[live], counting[live])
+            sat_prev[:] = saturated
             if k == n_steps:
                 done[live] = True
                 break
-            ctrl[live] = b * om * om
+            om *= om
+            om *= b
+            ctrl[:] = om  # runs that ended are not stepped: their ctrl does not matter
             # --- Eq 8-9 in world coordinates, as in flight.fly ---
-            vw = v[:, 0:3]
+            R = xmat[:, body]
+            vw = qvel[:, 0:3]
             zb = R[:, [2, 5, 8]]
-            V = np.sqrt(np.sum(vw * vw, axis=1))
-            vz_b = KT * np.sum(vw * zb, axis=1)
-            xfrc[live, body, 0:3] = -(KT + KD * V)[:, None] * vw + vz_b[:, None] * zb
+            V = np.sqrt(np.einsum("ij,ij->i", vw, vw))
+            vz_b = KT * np.einsum("ij,ij->i", vw, zb)
+            xfrc[:, body, 0:3] = -(KT + KD * V)[:, None] * vw + vz_b[:, None] * zb
             if disturbed:  # constant body torque, to world
-                xfrc[live, body, 3:6] = np.einsum("nij,nj->ni", R.reshape(-1, 3, 3), tau_flu[live])
-            batch.step(ids=live, stage=VEL)
+                xfrc[:, body, 3:6] = np.einsum("nij,nj->ni", R.reshape(-1, 3, 3), tau_flu)
+            batch.step(ids=None if all_live else live, stage=VEL)
             # --- end of flight: ground contact or loss of attitude (flight.fly's order) ---
             upside = xmat[live, body, 8] < 0.0
             hit = ncon[live] > 0
@@ -302,7 +350,7 @@ def run_batch(
                 done[crashed] = True
                 # the final sample at the end of the flight, as flight.fly records it
                 xc = _paper_states_from_xmat(qpos[crashed], qvel[crashed], xmat[crashed, body])
-                omc = om[ended] * alive[crashed]
+                omc = np.clip(wr[crashed], 0.0, wr_max) ** 2 * alive[crashed]
                 acc.update(crashed, xc, omc, sat_prev[crashed], k + 1 >= count_from[crashed])
             if progress is not None and k % 200 == 0:
                 progress(k / n_steps)

@@ -146,32 +146,69 @@ def render_video(
 def _overlay(img, text: str, x0: int = 8, y0: int = 8) -> None:
     """Draw the HUD text on a darkened box onto img (H, W, 3) in place.
 
-    Only the box is handed to Pillow, so the cost does not grow with the frame.
+    Glyphs are rasterised once per size by Pillow (:class:`_Atlas`) and then
+    composed with numpy, so a frame's HUD costs a few dozen array copies.
     """
+    atlas = _Atlas.get(max(7, round(img.shape[0] / 32)))
+    lines = text.split("\n")
+    w = max(atlas.width(line) for line in lines) + 12
+    h = len(lines) * atlas.line_h + 8
+    box = img[y0 - 4 : y0 - 4 + h, x0 - 4 : x0 - 4 + w]
+    box //= 3
+    for row, line in enumerate(lines):
+        y = 4 + row * atlas.line_h
+        x = 6
+        for ch in line:
+            glyph = atlas.glyph(ch)
+            gh, gw = glyph.shape
+            region = box[y : y + gh, x : x + gw]
+            gh, gw = region.shape[:2]
+            np_max(region, glyph[:gh, :gw, None], out=region)
+            x += glyph.shape[1]
+
+
+def np_max(a, b, out):
     import numpy as np
-    from PIL import Image, ImageDraw
 
-    font = _font(max(7, round(img.shape[0] / 32)))
-    box = ImageDraw.Draw(Image.new("L", (1, 1))).multiline_textbbox((0, 0), text, font=font, spacing=4)
-    w, h = box[2] + 12, box[3] + 12
-    region = img[y0 - 4 : y0 - 4 + h, x0 - 4 : x0 - 4 + w]
-    pil = Image.fromarray(region // 3)
-    ImageDraw.Draw(pil).multiline_text((6, 6 - box[1]), text, font=font, fill=(255, 255, 255), spacing=4)
-    region[...] = np.asarray(pil)[: region.shape[0], : region.shape[1]]
+    np.maximum(a, b, out=out)
 
 
-_FONTS: dict = {}
+class _Atlas:
+    """Per-size cache of white-on-black glyph masks from Pillow's default font."""
 
+    _cache: dict = {}
 
-def _font(size: int):
-    from PIL import ImageFont
+    def __init__(self, size: int):
+        from PIL import ImageFont
 
-    if size not in _FONTS:
         try:
-            _FONTS[size] = ImageFont.load_default(size=size)
+            self.font = ImageFont.load_default(size=size)
         except TypeError:  # Pillow < 10.1
-            _FONTS[size] = ImageFont.load_default()
-    return _FONTS[size]
+            self.font = ImageFont.load_default()
+        asc, desc = self.font.getmetrics()
+        self.line_h = asc + desc + 3
+        self.glyphs: dict = {}
+
+    @classmethod
+    def get(cls, size: int) -> _Atlas:
+        if size not in cls._cache:
+            cls._cache[size] = cls(size)
+        return cls._cache[size]
+
+    def glyph(self, ch: str):
+        g = self.glyphs.get(ch)
+        if g is None:
+            import numpy as np
+            from PIL import Image, ImageDraw
+
+            adv = max(1, round(self.font.getlength(ch)))
+            im = Image.new("L", (adv, self.line_h), 0)
+            ImageDraw.Draw(im).text((0, 0), ch, font=self.font, fill=255)
+            g = self.glyphs[ch] = np.asarray(im, dtype=np.uint8)
+        return g
+
+    def width(self, line: str) -> int:
+        return sum(self.glyph(ch).shape[1] for ch in line)
 
 
 if __name__ == "__main__":  # pragma: no cover

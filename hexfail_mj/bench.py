@@ -1,0 +1,188 @@
+"""``python -m hexfail_mj.bench``: speed figures (printed, ``--json`` too), checked against nothing.
+
+1. Closed-loop step cost: a 10 s flight at 1 kHz with the paper's controller
+   (``flight.fly``, controller set-up included), next to a bare ``mj_step``
+   loop on the same model, repeats interleaved; the ratio is taken per repeat.
+2. Campaign throughput: ``campaign.run_batch`` (one Batch, the vectorised
+   controller) for N = 256 and 1024, next to ``Batch.step`` with no controller
+   on the same model and stepping (persistent, stage VEL): the engine's ceiling.
+3. Video: a 10 s flight rendered to 640x480 at 30 fps, split into physics,
+   rendering and encoding.
+4. Analysis: all 63 failure sets classified.
+
+Targets (README): closed loop <= 3x the bare step, campaign >= 70 % of the
+ceiling, video <= 6 s, analysis < 1 s. Machines are noisy: medians of
+repeats, every ratio within one run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import sys
+import tempfile
+import time
+
+from .cli import ArgumentParser, UsageError, run
+
+__all__ = ["main"]
+
+PROG = "python -m hexfail_mj.bench"
+
+
+def _bare_step_us(model, n: int) -> float:
+    import mujoco
+
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("hover").id)
+    step = mujoco.mj_step
+    t = time.perf_counter()
+    for _ in range(n):
+        step(model, data)
+    return (time.perf_counter() - t) / n * 1e6
+
+
+def closed_loop(repeats: int) -> dict:
+    from .flight import FlightConfig, fly
+    from .lqr import design_lqr
+    from .model import load_model
+
+    cfg = FlightConfig(failed=(0, 2, 4))
+    K = design_lqr(p=cfg.params).K
+    steps = int(round(cfg.duration_s / cfg.timestep_s))
+    bare, loop, ratios = [], [], []
+    for _ in range(repeats):
+        model = load_model(cfg.params)
+        b = _bare_step_us(model, steps)
+        model = load_model(cfg.params)
+        t = time.perf_counter()
+        fly(cfg, K=K, model=model)
+        c = (time.perf_counter() - t) / steps * 1e6
+        bare.append(b)
+        loop.append(c)
+        ratios.append(c / b)
+    us = statistics.median(loop)
+    return {
+        "bare_step_us": statistics.median(bare),
+        "closed_loop_step_us": us,
+        "closed_loop_ratio": statistics.median(ratios),
+        "real_time_factor": 1e6 / us / 1000.0,
+    }
+
+
+def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
+    import mujoco
+    from mujoco.batch import Batch
+
+    from .campaign import CampaignConfig, draw_scenarios, run_batch
+    from .model import load_model
+
+    out = []
+    for n in sizes:
+        cfg = CampaignConfig(sets=((0, 2, 4),), runs=n, seed=0, duration_s=duration_s, kill_window_s=(0.5, 1.0))
+        scen = draw_scenarios(cfg)
+        steps = int(round(duration_s / 0.001))
+        rates, ceilings, ratios = [], [], []
+        for _ in range(repeats):
+            model = load_model()
+            model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+            batch = Batch(model, n, nthread=0, persistent=True)
+            batch.reset(keyframe=[model.key("hover").id] * n)
+            vel = mujoco.mjtStage.mjSTAGE_VEL.value
+            t = time.perf_counter()
+            for _ in range(steps):
+                batch.step(stage=vel)
+            ceiling = n * duration_s / (time.perf_counter() - t)
+            res = run_batch(scen, duration_s=duration_s, detect_delay_s=cfg.detect_delay_s)
+            rate = n * duration_s / res.wall_s
+            rates.append(rate)
+            ceilings.append(ceiling)
+            ratios.append(rate / ceiling)
+        out.append(
+            {
+                "n_sims": n,
+                "sim_s_per_wall_s": statistics.median(rates),
+                "ceiling_sim_s_per_wall_s": statistics.median(ceilings),
+                "ratio": statistics.median(ratios),
+            }
+        )
+    return out
+
+
+def video() -> dict:
+    from .flight import FlightConfig, fly
+    from .video import render_video
+
+    t = time.perf_counter()
+    rec = fly(FlightConfig(failed=(0, 2, 4)))
+    physics = time.perf_counter() - t
+    with tempfile.TemporaryDirectory() as d:
+        info = render_video(rec, os.path.join(d, "bench.mp4"), 640, 480, 30.0, verdict_text="yaw_sacrificed")
+    return {
+        "physics_s": physics,
+        "render_s": info["render_s"],
+        "encode_s": info["encode_s"],
+        "total_s": physics + info["render_s"] + info["encode_s"],
+        "frames": info["frames"],
+    }
+
+
+def analysis(repeats: int) -> float:
+    from .classification import analyze_all
+
+    analyze_all()  # imports and caches warm
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        analyze_all()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def _main(argv) -> int:
+    ap = ArgumentParser(prog=PROG, description="Speed figures of hexfail_mj.")
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--repeats", type=int, default=5, help="repeats per figure (median; default 5)")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats and smaller campaigns")
+    args = ap.parse_args(argv)
+    if args.repeats < 1:
+        raise UsageError("--repeats must be >= 1")
+    from .video import GLUnavailableError, ensure_gl
+
+    try:
+        ensure_gl()
+    except GLUnavailableError as e:
+        raise UsageError(str(e)) from None
+    reps = 1 if args.quick else args.repeats
+    res = closed_loop(reps)
+    res["campaign"] = campaign((32, 64) if args.quick else (256, 1024), max(1, reps // 2 + 1))
+    res["video"] = video()
+    res["analysis_all_s"] = analysis(reps)
+    if args.json:
+        print(json.dumps(res, indent=1))
+        return 0
+    v = res["video"]
+    print(
+        f"closed loop : {res['closed_loop_step_us']:.2f} us/step vs bare mj_step {res['bare_step_us']:.2f} us "
+        f"-> {res['closed_loop_ratio']:.2f}x (target <= 3x); {res['real_time_factor']:.0f}x real time"
+    )
+    for c in res["campaign"]:
+        print(
+            f"campaign    : N={c['n_sims']:>5}: {c['sim_s_per_wall_s']:.0f} sim-s/wall-s vs ceiling "
+            f"{c['ceiling_sim_s_per_wall_s']:.0f} -> {100 * c['ratio']:.0f}% (target >= 70%)"
+        )
+    print(
+        f"video       : {v['total_s']:.2f} s = physics {v['physics_s']:.2f} + render {v['render_s']:.2f} "
+        f"+ encode {v['encode_s']:.2f} ({v['frames']} frames 640x480; target <= 6 s)"
+    )
+    print(f"analysis    : all 63 sets in {res['analysis_all_s']:.3f} s (target < 1 s)")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(PROG, lambda: _main(sys.argv[1:] if argv is None else argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,21 @@
+"""The benchmark runs and reports every figure (its numbers are not checked: machines are noisy)."""
+
+import json
+
+from hexfail_mj.bench import main
+
+
+def test_bench_quick_json_shape(capsys):
+    assert main(["--quick", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    keys = {"bare_step_us", "closed_loop_step_us", "closed_loop_ratio", "campaign", "video", "analysis_all_s"}
+    assert keys <= set(out)
+    assert [c["n_sims"] for c in out["campaign"]] == [32, 64]
+    assert {"n_sims", "sim_s_per_wall_s", "ceiling_sim_s_per_wall_s", "ratio"} <= set(out["campaign"][0])
+    assert {"physics_s", "render_s", "encode_s", "total_s"} <= set(out["video"])
+    assert out["video"]["frames"] == 301 and all(v > 0 for v in out["video"].values())
+
+
+def test_bench_bad_input(capsys):
+    assert main(["--repeats", "0"]) == 2
+    assert "--repeats must be >= 1" in capsys.readouterr().err
