@@ -256,7 +256,9 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     two_pi = 2 * pi
     array, step = np.array, mujoco.mj_step
 
-    minimum, maximum = np.minimum, np.maximum
+    minimum, multiply, square = np.minimum, np.multiply, np.square
+    uclip = np._core.umath.clip if hasattr(np, "_core") else np.clip  # the ufunc, not np.clip's wrapper
+    Gb = np.hstack([G, wr_bar[:, None]])
     q_list, v_list, wr_list, plant_list = [], [], [], []
     # Euler: mj_step1 makes xmat current before the controller runs, mj_step2
     # integrates (= mj_step). RK4 needs mj_step whole: R from the quaternion.
@@ -277,7 +279,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
             wR_prev = float(spin_axis @ omega)  # a dead motor's spin-down does not yaw the body
             events.append((k0 * dt, "kill", ",".join(str(i + 1) for i in cfg.failed)))
         if k0 == switch_step:
-            G, wr_bar = failure.G, failure.omega_r_bar
+            Gb = np.hstack([failure.G, failure.omega_r_bar[:, None]])
             events.append((k0 * dt, "switch", f"{failure.trim.yaw} trim, {failure.allocation.kind}"))
         for k in range(k0, k1):
             qp = qpos.tolist()
@@ -300,8 +302,9 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
                 if heading:
                     c, s = cos(psi), sin(psi)
                     ex, ey = c * ex + s * ey, c * ey - s * ex
-                # --- the paper's controller: Omega_r = trim + R_a M (-K dx), Figure 4 ---
-                wr = wr_bar + G @ array(
+                # --- the paper's controller: Omega_r = trim + R_a M (-K dx), Figure 4;
+                # [G | trim] @ (dx, 1) is both in one product ---
+                wr = Gb @ array(
                     (
                         ex,
                         ey,
@@ -315,24 +318,24 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
                         qv[3],
                         -qv[4],
                         -qv[5],
+                        1.0,
                     )
                 )
                 q_list.append(qp)
                 v_list.append(qv)
                 wr_list.append(wr)
-                om = maximum(minimum(wr, wr_max), 0.0)
-                om *= om  # Omega
+                om = uclip(wr, 0.0, wr_max)
                 if lag is None:
                     if rotor_physics:
-                        omega = om * alive
+                        omega = om * om * alive
                         wR = float(spin_axis @ omega)
                         wR_dot = (wR - wR_prev) / period  # Eq 16: speed steps spread over one period
                         wR_prev = wR
                     om *= om
-                    om *= b
-                    ctrl[:] = om  # thrust b Omega^2; MuJoCo clamps dead motors to 0
+                    # thrust b Omega^2 = b Omega_r^4; MuJoCo clamps dead motors to 0
+                    multiply(square(om, out=om), b, out=ctrl)
                 else:
-                    omega_cmd = om
+                    omega_cmd = om * om
                     plant_list.append(omega)
             if k == n_steps:
                 break

@@ -44,6 +44,13 @@ def build_parser() -> ArgumentParser:
         default="heading",
         help="frame of the position error (default heading; lvlh is the literal paper)",
     )
+    ap.add_argument(
+        "--integrator",
+        choices=("euler", "rk4"),
+        default="euler",
+        help="MuJoCo integrator (default euler; rk4 matches the paper's EOM to 1e-7 m)",
+    )
+    ap.add_argument("--layout", default="PNPNPN", help="rotor layout: PNPNPN (paper) or PPNNPN")
     ap.add_argument("--video", default=None, help="mp4 path (default videos/fail-<set>.mp4)")
     ap.add_argument("--no-video", action="store_true", help="do not render")
     ap.add_argument("--width", type=int, default=640)
@@ -86,6 +93,10 @@ def _parse(argv):
         raise UsageError(f"--at {args.at:g} s is beyond --duration {args.duration:g} s")
     if args.rate <= 0 or args.fps <= 0:
         raise UsageError("--rate and --fps must be > 0")
+    from .layout import LAYOUTS
+
+    if args.layout not in LAYOUTS:
+        raise UsageError(f"--layout {args.layout!r}: choose one of {', '.join(LAYOUTS)}")
     if not (16 <= args.width <= 4096 and 16 <= args.height <= 4096):
         raise UsageError("--width and --height must be between 16 and 4096 pixels")
     video = None
@@ -133,6 +144,7 @@ def _main(argv) -> int:
             raise UsageError(str(e)) from None
     from .classification import analyze_set
     from .flight import FlightConfig, FlightConfigError, fly
+    from .layout import LAYOUTS
     from .metrics import flight_metrics, verdict
 
     cfg = FlightConfig(
@@ -144,6 +156,8 @@ def _main(argv) -> int:
         altitude_m=args.altitude,
         yaw_policy=args.yaw_policy,
         position_frame=args.position_frame,
+        integrator=args.integrator,
+        layout=LAYOUTS[args.layout],
     )
     try:
         cfg.validate()

@@ -100,8 +100,10 @@ def render_video(
     data = mujoco.MjData(model)
     disc_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"disc{i + 1}") for i in range(6)]
     failed_rgba = np.array([0.85, 0.0, 0.0, 0.95])
+    # spin colours from the flown layout (the XML's are the paper's PNPNPN)
+    spin_mat = {1: model.mat("ccw").id, -1: model.mat("cw").id}
+    normal_mat = [spin_mat[s] for s in rec.config.layout.spin]
     normal_rgba = model.geom_rgba[disc_ids].copy()
-    normal_mat = model.geom_matid[disc_ids].copy()
     cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "trackcom")
     t_frames = frame_times(float(rec.t_s[-1]), fps)
     opt = mujoco.MjvOption()

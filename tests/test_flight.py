@@ -196,3 +196,13 @@ def test_config_errors(kw, msg):
 def test_six_failed_motors_fly_and_fall():
     rec = fly(FlightConfig(failed=tuple(range(6)), duration_s=4.0))
     assert rec.end_reason == "ground_contact" and verdict(rec) == "lost"
+
+
+def test_ppnnpn_recovers_a_single_failure():
+    """Du et al.'s PPNNPN layout keeps full control after motor 1 fails (analysis:
+    "full"); MuJoCo flies it back to its point and heading."""
+    from hexfail_mj.layout import PPNNPN
+
+    rec = fly(FlightConfig(failed=(0,), layout=PPNNPN, duration_s=8.0))
+    assert verdict(rec) == "recovered"
+    assert flight_metrics(rec)["final_position_error_m"] < 0.01
