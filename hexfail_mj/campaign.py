@@ -105,7 +105,7 @@ class RunningMetrics:
         self.period_s = period_s
         self.max_err2 = np.zeros(n)
         self.min_cos_tilt = np.ones(n)
-        self.peak = np.zeros(n)
+        self.peak = np.zeros((n, 0))  # per rotor, sized on the first update
         self.sat = np.zeros(n)
         self.last_x = np.zeros((n, 12))
 
@@ -119,19 +119,21 @@ class RunningMetrics:
             else:
                 idx = idx[counting]
             x, omega, saturated = x[counting], omega[counting], saturated[counting]
+        if self.peak.shape[1] != omega.shape[1]:
+            self.peak = np.zeros((self.max_err2.size, omega.shape[1]))
         d = x[:, 0:3] - self.setpoint[0:3]
         err2 = np.einsum("ij,ij->i", d, d)
         cos_tilt = np.cos(x[:, 3]) * np.cos(x[:, 4])
         if idx is None:
             np.maximum(self.max_err2, err2, out=self.max_err2)
             np.minimum(self.min_cos_tilt, cos_tilt, out=self.min_cos_tilt)
-            np.maximum(self.peak, omega.max(axis=1), out=self.peak)
+            np.maximum(self.peak, omega, out=self.peak)
             self.sat += saturated
             self.last_x[:] = x
         else:
             self.max_err2[idx] = np.maximum(self.max_err2[idx], err2)
             self.min_cos_tilt[idx] = np.minimum(self.min_cos_tilt[idx], cos_tilt)
-            self.peak[idx] = np.maximum(self.peak[idx], omega.max(axis=1))
+            self.peak[idx] = np.maximum(self.peak[idx], omega)
             self.sat[idx] += saturated
             self.last_x[idx] = x
 
@@ -145,10 +147,14 @@ class RunningMetrics:
             np.degrees(np.arccos(np.clip(self.min_cos_tilt[i], -1.0, 1.0))),
             x[11],
             heading_error(x, self.setpoint),
-            self.peak[i],
+            self.peak[i].max() if self.peak.size else 0.0,
             self.sat[i] * self.period_s,
             speed(x),
         )
+
+
+#: numpy's clip ufunc, without np.clip's Python wrapper (it costs as much as the work)
+_clip = np._core.umath.clip if hasattr(np, "_core") else np.clip
 
 
 def _ra(c) -> np.ndarray:
@@ -169,7 +175,7 @@ def _paper_states_from_xmat(qpos, qvel, R, out=None):
     np.negative(qpos[:, 0:3], out=X[:, 0:3])
     X[:, 0] = qpos[:, 0]
     np.arctan2(R[:, 7], R[:, 8], out=X[:, 3])
-    np.arcsin(np.clip(R[:, 6], -1.0, 1.0), out=X[:, 4])
+    np.arcsin(_clip(R[:, 6], -1.0, 1.0), out=X[:, 4])
     np.arctan2(-R[:, 3], R[:, 0], out=X[:, 5])
     np.einsum("nji,nj->ni", Rm, qvel[:, 0:3], out=X[:, 6:9])  # R^T v: body FLU velocity
     X[:, 7:9] *= -1.0
@@ -314,7 +320,7 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
             u_c = x @ minusK_T
             wr = wr_bar + np.einsum("nij,nj->ni", A_act, u_c)
             saturated = ((wr < 0.0) | (wr > wr_max)).any(axis=1)
-            om = np.clip(wr, 0.0, wr_max)
+            om = _clip(wr, 0.0, wr_max)
             om *= om
             # the metrics want the state itself: restore position and heading
             x[:, 0], x[:, 1], x[:, 2], x[:, 5] = qpos[:, 0], -qpos[:, 1], -qpos[:, 2], psi
@@ -341,8 +347,10 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
                 xfrc[:, body, 3:6] = np.einsum("nij,nj->ni", R.reshape(-1, 3, 3), tau_flu)
             batch.step(ids=None if all_live else live, stage=VEL)
             # --- end of flight: ground contact or loss of attitude (flight.fly's order) ---
-            upside = xmat[live, body, 8] < 0.0
-            hit = ncon[live] > 0
+            if all_live:
+                upside, hit = xmat[:, body, 8] < 0.0, ncon > 0
+            else:
+                upside, hit = xmat[live, body, 8] < 0.0, ncon[live] > 0
             ended = hit | upside
             if ended.any():
                 crashed = live[ended]
