@@ -69,19 +69,19 @@ class SetAnalysis:
     failed: tuple[int, ...]
     classification: str
     reason: str
-    yaw: str | None
-    omega_rad_s: np.ndarray
-    residual_yaw_torque_nm: float
-    forced_off: tuple[int, ...]
-    rank_wk: int | None
-    allocation: str | None
-    M: np.ndarray | None
-    ctrb_rank: int | None
-    uncontrollable_modes: np.ndarray | None
-    controllable_basis: np.ndarray | None
-    uncontrollable_directions: np.ndarray | None
     symmetry_class: int
     paper_case: int | None
+    omega_rad_s: np.ndarray
+    yaw: str | None = None
+    residual_yaw_torque_nm: float = 0.0
+    forced_off: tuple[int, ...] = ()
+    rank_wk: int | None = None
+    allocation: str | None = None
+    M: np.ndarray | None = None
+    ctrb_rank: int | None = None
+    uncontrollable_modes: np.ndarray | None = None
+    controllable_basis: np.ndarray | None = None
+    uncontrollable_directions: np.ndarray | None = None
 
     def to_json(self) -> dict:
         """The JSON shape of ``analyze --json`` (motors 1-based, speeds in rad/s)."""
@@ -150,54 +150,37 @@ def analyze_set(
     n = layout.n_rotors
     sym = symmetry_classes(layout)[failed]
     case = paper_case_of(failed, layout)
+    common = dict(failed=failed, symmetry_class=sym, paper_case=case)
     try:
         trim = find_trim(failed, p, layout)
     except NoHoverTrimError:
         return SetAnalysis(
-            failed,
-            "uncontrollable",
-            "no non-negative hover trim, even with yaw released (Eq 29)",
-            None,
-            np.zeros(n),
-            0.0,
-            (),
-            None,
-            None,
-            None,
-            None,
-            None,
-            None,
-            None,
-            sym,
-            case,
+            classification="uncontrollable",
+            reason="no non-negative hover trim, even with yaw released (Eq 29)",
+            omega_rad_s=np.zeros(n),
+            **common,
         )
+    trim_fields = dict(
+        yaw=trim.yaw,
+        omega_rad_s=trim.omega,
+        residual_yaw_torque_nm=trim.residual_yaw_torque,
+        forced_off=trim.forced_off,
+    )
     try:
         alloc = allocate(trim, p, layout, yaw_policy=yaw_policy)
     except NoAllocationError:
-        rank_wk = None
         from .transformation import authority_rank, authority_scale, linear_transformation
         from .trim import failure_mask
 
         Wk = linear_transformation(trim.omega_r, failure_mask(failed, n), p, layout)
-        rank_wk = authority_rank(Wk, authority_scale(p, layout))
+        spinning = ",".join(str(i + 1) for i in np.flatnonzero(trim.active))
         return SetAnalysis(
-            failed,
-            "uncontrollable",
-            f"rank W_k1 < 3: thrust, roll and pitch cannot all be allocated (only rotors "
-            f"{','.join(str(i + 1) for i in np.flatnonzero(trim.active))} can spin in a hover trim)",
-            trim.yaw,
-            trim.omega,
-            trim.residual_yaw_torque,
-            trim.forced_off,
-            rank_wk,
-            None,
-            None,
-            None,
-            None,
-            None,
-            None,
-            sym,
-            case,
+            classification="uncontrollable",
+            reason=f"rank W_k1 < 3: thrust, roll and pitch cannot all be allocated (only rotors {spinning} "
+            "can spin in a hover trim)",
+            rank_wk=authority_rank(Wk, authority_scale(p, layout)),
+            **trim_fields,
+            **common,
         )
     A = state_matrix(p)
     Bc = input_matrix(p) @ alloc.realised
@@ -224,22 +207,17 @@ def analyze_set(
             f"{trim.residual_yaw_torque:+.4f} N m; {alloc.kind} allocation, rank U = {rank_u}"
         )
     return SetAnalysis(
-        failed,
-        cls,
-        reason,
-        trim.yaw,
-        trim.omega,
-        trim.residual_yaw_torque,
-        trim.forced_off,
-        alloc.rank_wk,
-        alloc.kind,
-        alloc.M,
-        rank_u,
-        modes,
-        basis,
-        directions,
-        sym,
-        case,
+        classification=cls,
+        reason=reason,
+        rank_wk=alloc.rank_wk,
+        allocation=alloc.kind,
+        M=alloc.M,
+        ctrb_rank=rank_u,
+        uncontrollable_modes=modes,
+        controllable_basis=basis,
+        uncontrollable_directions=directions,
+        **trim_fields,
+        **common,
     )
 
 

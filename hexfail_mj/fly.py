@@ -112,7 +112,7 @@ def _parse(argv):
 
 def _summary_text(failed, analysis, verdict, metrics, rec, video, log, plot) -> str:
     lines = [
-        f"failed motors   : {format_set(failed)} (killed at {rec.config.at_s:g} s)",
+        f"failed motors   : {format_set(failed)}" + (f" (killed at {rec.config.at_s:g} s)" if failed else ""),
         f"analysis        : {analysis.classification} - {analysis.reason}",
         f"flight          : {verdict} ({rec.end_reason} at {rec.t_s[-1]:.2f} s)",
         f"  max / final position error : {metrics['max_position_error_m']:.3f} / "
@@ -163,7 +163,7 @@ def _main(argv) -> int:
         cfg.validate()
     except FlightConfigError as e:
         raise UsageError(str(e)) from None
-    analysis = analyze_set(failed, cfg.params, cfg.layout, cfg.yaw_policy, subspace=False) if failed else None
+    analysis = analyze_set(failed, cfg.params, cfg.layout, cfg.yaw_policy, subspace=False)
     rec = fly(cfg)
     m = flight_metrics(rec)
     v = verdict(rec, m)
@@ -179,11 +179,10 @@ def _main(argv) -> int:
         from .plots import plot_flight
 
         plot_flight(rec, plot, verdict_text=v)
-    classification = analysis.classification if analysis else "full"
     if args.json:
         out = {
             "failed": [i + 1 for i in failed],
-            "classification": classification,
+            "classification": analysis.classification,
             "verdict": v,
             "end_reason": rec.end_reason,
             "metrics": m,
@@ -193,14 +192,6 @@ def _main(argv) -> int:
         }
         print(json.dumps(out, indent=2))
     else:
-        if analysis is None:
-            from .classification import SetAnalysis  # noqa: F401
-
-            class _Healthy:
-                classification = "full"
-                reason = "no failure: Case 0"
-
-            analysis = _Healthy()
         print(_summary_text(failed, analysis, v, m, rec, video, log, plot))
     return 0
 
