@@ -1,8 +1,10 @@
 """``python -m hexfail_mj.bench``: speed figures (printed, ``--json`` too), checked against nothing.
 
 1. Closed-loop step cost: a 10 s flight at 1 kHz with the paper's controller
-   (``flight.fly``, controller set-up included), next to a bare ``mj_step``
-   loop on the same model, repeats interleaved; the ratio is taken per repeat.
+   (``flight.fly``), next to a bare ``mj_step`` loop on the same model,
+   repeats interleaved; the ratio is taken per repeat. The flight's set-up
+   (re-trim, allocation, model load) is measured on its own and reported
+   beside the per-step figure, which is the stepping loop alone.
 2. Campaign throughput: ``campaign.run_batch`` (one Batch, the vectorised
    controller) for N = 256 and 1024, next to ``Batch.step`` with no controller
    on the same model and stepping (persistent, stage VEL): the engine's ceiling.
@@ -43,7 +45,32 @@ def _bare_step_us(model, n: int) -> float:
     return (time.perf_counter() - t) / n * 1e6
 
 
+def _setup_s(cfg, K) -> float:
+    """What fly() does before its first step: model, data, both controllers and their laws."""
+    import mujoco
+    import numpy as np
+
+    from .controller import straight_line_command
+    from .flight import _controllers
+    from .model import load_model
+
+    t = time.perf_counter()
+    model = load_model(cfg.params)
+    mujoco.MjData(model)
+    healthy, failure = _controllers(cfg, K, np.array([0.0, 0.0, -cfg.altitude_m, 0.0]))
+    straight_line_command(healthy, cfg.params.b)
+    straight_line_command(failure, cfg.params.b)
+    return time.perf_counter() - t
+
+
 def closed_loop(repeats: int) -> dict:
+    """Step cost of flight.fly (the 1,3,5 failure, 10 s at 1 kHz) against a bare mj_step loop.
+
+    ``closed_loop_step_us`` is the stepping loop: fly()'s wall time less its
+    set-up (re-trim LP and tie-break, allocation, model load: ~10 ms per
+    flight, measured on its own and reported as ``flight_setup_ms``);
+    ``flight_us_per_step`` is fly() whole.
+    """
     from .flight import FlightConfig, fly
     from .lqr import design_lqr
     from .model import load_model
@@ -51,16 +78,20 @@ def closed_loop(repeats: int) -> dict:
     cfg = FlightConfig(failed=(0, 2, 4))
     K = design_lqr(p=cfg.params).K
     steps = int(round(cfg.duration_s / cfg.timestep_s))
-    bare, loop, ratios = [], [], []
+    fly(cfg, K=K)  # warm: imports, first-call caches
+    bare, loop, whole, setup, ratios = [], [], [], [], []
     for _ in range(repeats):
         model = load_model(cfg.params)
         b = _bare_step_us(model, steps)
-        model = load_model(cfg.params)
+        su = _setup_s(cfg, K)
         t = time.perf_counter()
-        fly(cfg, K=K, model=model)
-        c = (time.perf_counter() - t) / steps * 1e6
+        fly(cfg, K=K)
+        total = time.perf_counter() - t
+        c = (total - su) / steps * 1e6
         bare.append(b)
         loop.append(c)
+        whole.append(total / steps * 1e6)
+        setup.append(su)
         ratios.append(c / b)
     us = statistics.median(loop)
     return {
@@ -68,6 +99,8 @@ def closed_loop(repeats: int) -> dict:
         "closed_loop_step_us": us,
         "closed_loop_ratio": statistics.median(ratios),
         "real_time_factor": 1e6 / us / 1000.0,
+        "flight_setup_ms": 1e3 * statistics.median(setup),
+        "flight_us_per_step": statistics.median(whole),
     }
 
 
@@ -166,6 +199,10 @@ def _main(argv) -> int:
     print(
         f"closed loop : {res['closed_loop_step_us']:.2f} us/step vs bare mj_step {res['bare_step_us']:.2f} us "
         f"-> {res['closed_loop_ratio']:.2f}x (target <= 3x); {res['real_time_factor']:.0f}x real time"
+    )
+    print(
+        f"              + {res['flight_setup_ms']:.1f} ms set-up per flight (re-trim, allocation, model): "
+        f"{res['flight_us_per_step']:.2f} us/step for the whole fly() call"
     )
     for c in res["campaign"]:
         print(

@@ -22,13 +22,16 @@ controller switches to the failure's trim and allocation (Section 4).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import gc
+import itertools
 import math
 
 import mujoco
 import numpy as np
 
-from .controller import Controller, make_controller
+from .controller import Controller, make_controller, straight_line_command
 from .frames import mujoco_state, paper_states
 from .layout import PNPNPN, RotorLayout
 from .lqr import design_lqr
@@ -182,6 +185,23 @@ class FlightRecord:
         }
 
 
+@contextlib.contextmanager
+def _gc_paused():
+    """Pause Python's cyclic garbage collector (reference counting goes on)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+def _stack(rows: list, width: int) -> np.ndarray:
+    """Rows of floats (lists or tuples) as an (N, width) array, without numpy's nested-list discovery."""
+    return np.fromiter(itertools.chain.from_iterable(rows), float, count=len(rows) * width).reshape(-1, width)
+
+
 def _controllers(cfg: FlightConfig, K: np.ndarray, setpoint) -> tuple[Controller, Controller]:
     p, layout = cfg.params, cfg.layout
     healthy = make_controller((), p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame)
@@ -242,7 +262,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     alive = np.ones(n)
     qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
     xfrc = data.xfrc_applied[body]
-    G, wr_bar, wr_max = healthy.G, healthy.omega_r_bar, healthy.omega_r_max
+    wr_max = healthy.omega_r_max
     omega_lim = wr_max * wr_max
     omega = healthy.omega_r_bar**2  # plant rotor speeds (used with J_r or lag)
     omega_cmd = omega.copy()
@@ -256,9 +276,10 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     two_pi = 2 * pi
     array, step = np.array, mujoco.mj_step
 
-    minimum, multiply, square = np.minimum, np.multiply, np.square
+    minimum = np.minimum
     uclip = np._core.umath.clip if hasattr(np, "_core") else np.clip  # the ufunc, not np.clip's wrapper
-    Gb = np.hstack([G, wr_bar[:, None]])
+    command = straight_line_command(healthy, b)
+    failure_command = straight_line_command(failure, b) if cfg.failed else command
     q_list, v_list, wr_list, plant_list = [], [], [], []
     # Euler: mj_step1 makes xmat current before the controller runs, mj_step2
     # integrates (= mj_step). RK4 needs mj_step whole: R from the quaternion.
@@ -270,42 +291,45 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     # segments between events, so that the inner loop tests nothing per step
     bounds = sorted({0, n_steps + 1} | ({kill_step, switch_step} if cfg.failed else set()))
     k = 0
-    for k0, k1 in zip(bounds[:-1], bounds[1:], strict=True):
-        if k0 == kill_step:
-            for i in cfg.failed:
-                model.actuator_ctrlrange[acts[i]] = (0.0, 0.0)
-            alive[list(cfg.failed)] = 0.0
-            omega = omega * alive
-            wR_prev = float(spin_axis @ omega)  # a dead motor's spin-down does not yaw the body
-            events.append((k0 * dt, "kill", ",".join(str(i + 1) for i in cfg.failed)))
-        if k0 == switch_step:
-            Gb = np.hstack([failure.G, failure.omega_r_bar[:, None]])
-            events.append((k0 * dt, "switch", f"{failure.trim.yaw} trim, {failure.allocation.kind}"))
-        for k in range(k0, k1):
-            qp = qpos.tolist()
-            qv = qvel.tolist()
-            vx, vy, vz = qv[0], qv[1], qv[2]
-            if split:
-                r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat.tolist()
-            else:
-                w, qx, qy, qz = qp[3], qp[4], qp[5], qp[6]
-                xx, yy, zz2 = qx * qx, qy * qy, qz * qz
-                r00, r11, r22 = 1 - 2 * (yy + zz2), 1 - 2 * (xx + zz2), 1 - 2 * (xx + yy)
-                r01, r10 = 2 * (qx * qy - w * qz), 2 * (qx * qy + w * qz)
-                r02, r20 = 2 * (qx * qz + w * qy), 2 * (qx * qz - w * qy)
-                r12, r21 = 2 * (qy * qz - w * qx), 2 * (qy * qz + w * qx)
-            if every == 1 or k % every == 0:
-                # --- paper state (frames.paper_states, inlined for one state) ---
-                theta = asin(r20) if -1.0 < r20 < 1.0 else (pi / 2 if r20 > 0 else -pi / 2)
-                psi = atan2(-r10, r00)
-                ex, ey, ez = qp[0] - sx, -qp[1] - sy, -qp[2] - sz
-                if heading:
-                    c, s = cos(psi), sin(psi)
-                    ex, ey = c * ex + s * ey, c * ey - s * ex
-                # --- the paper's controller: Omega_r = trim + R_a M (-K dx), Figure 4;
-                # [G | trim] @ (dx, 1) is both in one product ---
-                wr = Gb @ array(
-                    (
+    # the loop allocates only acyclic objects (floats, lists of floats); the cyclic
+    # collector would rescan the growing record lists every ~700 allocations
+    with _gc_paused():
+        for k0, k1 in zip(bounds[:-1], bounds[1:], strict=True):
+            if k0 == kill_step:
+                for i in cfg.failed:
+                    model.actuator_ctrlrange[acts[i]] = (0.0, 0.0)
+                alive[list(cfg.failed)] = 0.0
+                omega = omega * alive
+                wR_prev = float(spin_axis @ omega)  # a dead motor's spin-down does not yaw the body
+                events.append((k0 * dt, "kill", ",".join(str(i + 1) for i in cfg.failed)))
+            if k0 == switch_step:
+                command = failure_command
+                events.append((k0 * dt, "switch", f"{failure.trim.yaw} trim, {failure.allocation.kind}"))
+            for k in range(k0, k1):
+                qp = qpos.tolist()
+                qv = qvel.tolist()
+                vx, vy, vz = qv[0], qv[1], qv[2]
+                if split:
+                    r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat.tolist()
+                else:
+                    w, qx, qy, qz = qp[3], qp[4], qp[5], qp[6]
+                    xx, yy, zz2 = qx * qx, qy * qy, qz * qz
+                    r00, r11, r22 = 1 - 2 * (yy + zz2), 1 - 2 * (xx + zz2), 1 - 2 * (xx + yy)
+                    r01, r10 = 2 * (qx * qy - w * qz), 2 * (qx * qy + w * qz)
+                    r02, r20 = 2 * (qx * qz + w * qy), 2 * (qx * qz - w * qy)
+                    r12, r21 = 2 * (qy * qz - w * qx), 2 * (qy * qz + w * qx)
+                if every == 1 or k % every == 0:
+                    # --- paper state (frames.paper_states, inlined for one state) ---
+                    theta = asin(r20) if -1.0 < r20 < 1.0 else (pi / 2 if r20 > 0 else -pi / 2)
+                    psi = atan2(-r10, r00)
+                    ex, ey, ez = qp[0] - sx, -qp[1] - sy, -qp[2] - sz
+                    if heading:
+                        c, s = cos(psi), sin(psi)
+                        ex, ey = c * ex + s * ey, c * ey - s * ex
+                    # --- the paper's controller, Figure 4: Omega_r = trim + R_a M (-K dx),
+                    # thrust b clip(Omega_r)^4 written to ctrl (straight_line_command) ---
+                    wr = command(
+                        ctrl,
                         ex,
                         ey,
                         ez,
@@ -318,74 +342,70 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
                         qv[3],
                         -qv[4],
                         -qv[5],
-                        1.0,
                     )
-                )
-                q_list.append(qp)
-                v_list.append(qv)
-                wr_list.append(wr)
-                om = uclip(wr, 0.0, wr_max)
-                if lag is None:
+                    q_list.append(qp)
+                    v_list.append(qv)
+                    wr_list.append(wr)
                     if rotor_physics:
-                        omega = om * om * alive
-                        wR = float(spin_axis @ omega)
-                        wR_dot = (wR - wR_prev) / period  # Eq 16: speed steps spread over one period
-                        wR_prev = wR
-                    om *= om
-                    # thrust b Omega^2 = b Omega_r^4; MuJoCo clamps dead motors to 0
-                    multiply(square(om, out=om), b, out=ctrl)
+                        om = uclip(array(wr), 0.0, wr_max)
+                    if lag is None:
+                        if rotor_physics:
+                            omega = om * om * alive
+                            wR = float(spin_axis @ omega)
+                            wR_dot = (wR - wR_prev) / period  # Eq 16: speed steps spread over one period
+                            wR_prev = wR
+                    else:
+                        omega_cmd = om * om
+                        plant_list.append(omega)
+                if k == n_steps:
+                    break
+                if lag is not None:
+                    # first-order motors, exact over one step, within the speed limit
+                    target = minimum(omega_cmd, omega_lim) * alive
+                    wR_dot = float(spin_axis @ ((target - omega) * alive)) / p.motor_tau_s
+                    omega = target + (omega - target) * lag
+                    ctrl[:] = b * omega * omega
+                # --- Eq 8-9 in world coordinates: -(K_T + K_D V) v + K_T (v . z_b) z_b ---
+                V = sqrt(vx * vx + vy * vy + vz * vz)
+                kv = -(KT + KD * V)
+                vz_b = KT * (vx * r02 + vy * r12 + vz * r22)
+                xfrc[0] = kv * vx + vz_b * r02
+                xfrc[1] = kv * vy + vz_b * r12
+                xfrc[2] = kv * vz + vz_b * r22
+                if rotor_physics or disturbed:
+                    # Eq 15-16 (and the disturbance) in the paper's body frame (FRD),
+                    # then FLU (P) and world (R_mj)
+                    wR_now = float(spin_axis @ omega) if rotor_physics else 0.0
+                    pr, qr = qv[3], -qv[4]
+                    tx = -Jr * qr * wR_now + dist_x
+                    ty_ = -(Jr * pr * wR_now + dist_y)
+                    tz_ = Jr * wR_dot - dist_z
+                    xfrc[3] = r00 * tx + r01 * ty_ + r02 * tz_
+                    xfrc[4] = r10 * tx + r11 * ty_ + r12 * tz_
+                    xfrc[5] = r20 * tx + r21 * ty_ + r22 * tz_
+                if split:
+                    step2(model, data)
+                    step1(model, data)
                 else:
-                    omega_cmd = om * om
-                    plant_list.append(omega)
-            if k == n_steps:
+                    step(model, data)
+                # --- end of flight: ground contact or loss of attitude ---
+                if data.ncon:
+                    con = data.contact
+                    if np.any((con.geom1 == floor) | (con.geom2 == floor)):
+                        end_reason = "ground_contact"
+                # body z below the horizon (tilt beyond 90 degrees), on the new state
+                if (xmat[8] if split else 1.0 - 2.0 * (qpos[4] * qpos[4] + qpos[5] * qpos[5])) < 0.0:
+                    end_reason = "attitude_lost"
+                if end_reason != "duration":
+                    events.append(((k + 1) * dt, end_reason, ""))
+                    break
+            if end_reason != "duration" or k == n_steps:
                 break
-            if lag is not None:
-                # first-order motors, exact over one step, within the speed limit
-                target = minimum(omega_cmd, omega_lim) * alive
-                wR_dot = float(spin_axis @ ((target - omega) * alive)) / p.motor_tau_s
-                omega = target + (omega - target) * lag
-                ctrl[:] = b * omega * omega
-            # --- Eq 8-9 in world coordinates: -(K_T + K_D V) v + K_T (v . z_b) z_b ---
-            V = sqrt(vx * vx + vy * vy + vz * vz)
-            kv = -(KT + KD * V)
-            vz_b = KT * (vx * r02 + vy * r12 + vz * r22)
-            xfrc[0] = kv * vx + vz_b * r02
-            xfrc[1] = kv * vy + vz_b * r12
-            xfrc[2] = kv * vz + vz_b * r22
-            if rotor_physics or disturbed:
-                # Eq 15-16 (and the disturbance) in the paper's body frame (FRD),
-                # then FLU (P) and world (R_mj)
-                wR_now = float(spin_axis @ omega) if rotor_physics else 0.0
-                pr, qr = qv[3], -qv[4]
-                tx = -Jr * qr * wR_now + dist_x
-                ty_ = -(Jr * pr * wR_now + dist_y)
-                tz_ = Jr * wR_dot - dist_z
-                xfrc[3] = r00 * tx + r01 * ty_ + r02 * tz_
-                xfrc[4] = r10 * tx + r11 * ty_ + r12 * tz_
-                xfrc[5] = r20 * tx + r21 * ty_ + r22 * tz_
-            if split:
-                step2(model, data)
-                step1(model, data)
-            else:
-                step(model, data)
-            # --- end of flight: ground contact or loss of attitude ---
-            if data.ncon:
-                con = data.contact
-                if np.any((con.geom1 == floor) | (con.geom2 == floor)):
-                    end_reason = "ground_contact"
-            # body z below the horizon (tilt beyond 90 degrees), on the new state
-            if (xmat[8] if split else 1.0 - 2.0 * (qpos[4] * qpos[4] + qpos[5] * qpos[5])) < 0.0:
-                end_reason = "attitude_lost"
-            if end_reason != "duration":
-                events.append(((k + 1) * dt, end_reason, ""))
-                break
-        if end_reason != "duration" or k == n_steps:
-            break
 
     j = len(q_list)
-    q_rec = np.array(q_list).reshape(-1, len(qpos))[:, :7]
-    v_rec = np.array(v_list).reshape(-1, len(qvel))[:, :6]
-    wr_rec = np.array(wr_list).reshape(-1, n)
+    q_rec = _stack(q_list, len(qpos))[:, :7]
+    v_rec = _stack(v_list, len(qvel))[:, :6]
+    wr_rec = _stack(wr_list, n)
     plant_rec = np.array(plant_list).reshape(-1, n) if lag is not None else None
     if end_reason != "duration":
         # one last sample at the moment the flight ended
