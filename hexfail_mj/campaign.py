@@ -96,46 +96,39 @@ def draw_scenarios(cfg: CampaignConfig, timestep_s: float = 0.001) -> list[Scena
 class RunningMetrics:
     """The reductions of :func:`hexfail_mj.metrics.flight_metrics`, over many runs at once.
 
-    Monotone stand-ins are kept per step (squared error, 1 - cos phi cos theta)
-    and turned into metres and degrees once, at the end.
+    Monotone stand-ins are kept per control sample (squared position error;
+    cos(tilt) = cos(phi) cos(theta), which is R_33 of the attitude) and turned
+    into metres and degrees once, at the end. Per-step arrays are laid out
+    run-last (quantity, run), as the campaign loop computes them.
     """
 
-    def __init__(self, n: int, setpoint: np.ndarray, period_s: float):
+    def __init__(self, n: int, n_rotors: int, setpoint: np.ndarray, period_s: float):
         self.setpoint = setpoint
         self.period_s = period_s
         self.max_err2 = np.zeros(n)
         self.min_cos_tilt = np.ones(n)
-        self.peak = np.zeros((n, 0))  # per rotor, sized on the first update
+        self.peak = np.zeros((n_rotors, n))
         self.sat = np.zeros(n)
         self.last_x = np.zeros((n, 12))
 
-    def update(self, idx, x, omega, saturated, counting) -> None:
-        """Add one control sample of the runs ``idx`` (only where ``counting``: after the kill)."""
-        if not counting.all():
-            if not counting.any():
-                return
-            if idx is None:
-                idx = np.flatnonzero(counting)
-            else:
-                idx = idx[counting]
-            x, omega, saturated = x[counting], omega[counting], saturated[counting]
-        if self.peak.shape[1] != omega.shape[1]:
-            self.peak = np.zeros((self.max_err2.size, omega.shape[1]))
+    def update(self, err2, cos_tilt, omega, saturated, mask) -> None:
+        """One control sample of every run; only the runs in ``mask`` count.
+
+        err2, cos_tilt, saturated, mask : (n,); omega : (n_rotors, n) produced rotor speeds.
+        """
+        np.maximum(self.max_err2, err2, out=self.max_err2, where=mask)
+        np.minimum(self.min_cos_tilt, cos_tilt, out=self.min_cos_tilt, where=mask)
+        np.maximum(self.peak, omega, out=self.peak, where=mask)
+        np.add(self.sat, saturated, out=self.sat, where=mask)
+
+    def update_runs(self, idx, x, omega, saturated) -> None:
+        """One sample of the runs ``idx`` given as paper states x (m, 12), omega (n_rotors, m)."""
         d = x[:, 0:3] - self.setpoint[0:3]
-        err2 = np.einsum("ij,ij->i", d, d)
-        cos_tilt = np.cos(x[:, 3]) * np.cos(x[:, 4])
-        if idx is None:
-            np.maximum(self.max_err2, err2, out=self.max_err2)
-            np.minimum(self.min_cos_tilt, cos_tilt, out=self.min_cos_tilt)
-            np.maximum(self.peak, omega, out=self.peak)
-            self.sat += saturated
-            self.last_x[:] = x
-        else:
-            self.max_err2[idx] = np.maximum(self.max_err2[idx], err2)
-            self.min_cos_tilt[idx] = np.minimum(self.min_cos_tilt[idx], cos_tilt)
-            self.peak[idx] = np.maximum(self.peak[idx], omega)
-            self.sat[idx] += saturated
-            self.last_x[idx] = x
+        self.max_err2[idx] = np.maximum(self.max_err2[idx], np.einsum("ij,ij->i", d, d))
+        self.min_cos_tilt[idx] = np.minimum(self.min_cos_tilt[idx], np.cos(x[:, 3]) * np.cos(x[:, 4]))
+        self.peak[:, idx] = np.maximum(self.peak[:, idx], omega)
+        self.sat[idx] += saturated
+        self.last_x[idx] = x
 
     def metrics(self, i: int) -> dict[str, float]:
         from .metrics import heading_error, metrics_dict, position_error, speed
@@ -147,7 +140,7 @@ class RunningMetrics:
             np.degrees(np.arccos(np.clip(self.min_cos_tilt[i], -1.0, 1.0))),
             x[11],
             heading_error(x, self.setpoint),
-            self.peak[i].max() if self.peak.size else 0.0,
+            self.peak[:, i].max(),
             self.sat[i] * self.period_s,
             speed(x),
         )
@@ -237,16 +230,17 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
             )
 
     # Omega_r = trim + R_a M (-K dx): K is common, so u_c = -K dx is one product
-    # for all runs and only the 6 x 4 allocations R_a M differ per run
+    # for all runs and only the 6 x 4 allocations R_a M differ per run.
+    # Per-step arrays are (quantity, run): contiguous rows for numpy.
     def ram(c):
         return np.diag(_ra(c)) @ c.allocation.M
 
-    minusK_T = (-K).T.copy()
-    A_pre = np.broadcast_to(ram(healthy), (N, 6, 4)).copy()
-    A_post = np.stack([ram(per_set[s.failed]) for s in scenarios])
-    wr_bar = np.broadcast_to(healthy.omega_r_bar, (N, healthy.omega_r_bar.size)).copy()
-    wr_post = np.stack([per_set[s.failed].omega_r_bar for s in scenarios])
-    A_act = A_pre
+    minusK = -np.asarray(K)
+    n_rot = healthy.omega_r_bar.size
+    A_act = np.repeat(ram(healthy)[:, :, None], N, axis=2)  # (6, 4, N), the controller in use
+    A_post = np.stack([ram(per_set[s.failed]) for s in scenarios], axis=2)
+    wr_bar = np.repeat(healthy.omega_r_bar[:, None], N, axis=1)  # (6, N)
+    wr_post = np.stack([per_set[s.failed].omega_r_bar for s in scenarios], axis=1)
     wr_max = healthy.omega_r_max
     n_steps = int(round(duration_s / dt))
     kill = np.array([int(round(s.at_s / dt)) if s.failed else n_steps + 2 for s in scenarios])
@@ -282,18 +276,24 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
 
     tau_flu = np.array([s.torque_nm for s in scenarios]) * np.array([1.0, -1.0, -1.0])  # FRD -> FLU
     disturbed = bool(np.any(tau_flu))
-    acc = RunningMetrics(N, setpoint, dt)
-    X_buf = np.empty((N, 12))
-    alive = np.ones((N, acts.size))
+    acc = RunningMetrics(N, n_rot, setpoint, dt)
+    alive = np.ones((n_rot, N))
     done = np.zeros(N, dtype=bool)
+    counting = count_from == 0  # metrics after the kill (healthy runs: from the start), until the end
     end_reason = np.array(["duration"] * N, dtype=object)
     sat_prev = np.zeros(N, dtype=bool)
     b, KT, KD = p.b, p.K_T, p.K_D
     sx, sy, sz, spsi = setpoint
+    sp_mj = np.array([sx, -sy, -sz])[:, None]  # the setpoint in MuJoCo's z-up world
+    RT, QT, VT = np.empty((9, N)), np.empty((3, N)), np.empty((6, N))
+    DX = np.empty((12, N))
+    R3, vw, zb = RT.reshape(3, 3, N), VT[0:3], RT[2::3]  # R[j][i] = R3[j, i]; zb: body z in world
     t0 = time.perf_counter()
     ids = np.arange(N)
+    live = ids
     interrupted = False
     VEL = mujoco.mjtStage.mjSTAGE_VEL.value
+    two_pi = 2 * np.pi
     try:
         for k in range(n_steps + 1):
             if k in kill_at:
@@ -301,65 +301,80 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
                 for j in i:
                     failed = list(scenarios[j].failed)
                     ctrlrange[j, acts[failed]] = 0.0
-                    alive[j, failed] = 0.0
+                    alive[failed, j] = 0.0
+                counting[i] = True
             if k in switch_at:  # the controller learns of the failure
                 i = np.array(switch_at[k])
-                A_act[i], wr_bar[i] = A_post[i], wr_post[i]
-            all_live = not done.any()
-            live = ids if all_live else ids[~done]
+                A_act[:, :, i], wr_bar[:, i] = A_post[:, :, i], wr_post[:, i]
             if live.size == 0:
                 break
-            x = _paper_states_from_xmat(qpos, qvel, xmat[:, body], X_buf)
-            # --- the paper's controller, vectorised (controller.Controller.rotor_speeds) ---
-            c, s_ = np.cos(x[:, 5]), np.sin(x[:, 5])
-            ex, ey = x[:, 0] - sx, x[:, 1] - sy
-            x0_, x1_ = c * ex + s_ * ey, c * ey - s_ * ex
-            psi = x[:, 5].copy()
-            x[:, 0], x[:, 1], x[:, 2] = x0_, x1_, x[:, 2] - sz  # now Delta x (heading frame)
-            x[:, 5] = (psi - spsi + np.pi) % (2 * np.pi) - np.pi
-            u_c = x @ minusK_T
-            wr = wr_bar + np.einsum("nij,nj->ni", A_act, u_c)
-            saturated = ((wr < 0.0) | (wr > wr_max)).any(axis=1)
+            np.copyto(RT, xmat[:, body].T)
+            np.copyto(QT, qpos[:, 0:3].T)
+            np.copyto(VT, qvel[:, 0:6].T)
+            # --- the paper's controller, vectorised (controller.Controller.rotor_speeds):
+            # Delta x with the position error in the heading frame, then Figure 4 ---
+            psi = np.arctan2(-RT[3], RT[0])
+            c, s_ = np.cos(psi), np.sin(psi)
+            ex, ey = QT[0] - sx, (-sy) - QT[1]
+            np.multiply(c, ex, out=DX[0])
+            DX[0] += s_ * ey
+            np.multiply(c, ey, out=DX[1])
+            DX[1] -= s_ * ex
+            np.subtract(-sz, QT[2], out=DX[2])
+            np.arctan2(RT[7], RT[8], out=DX[3])
+            np.arcsin(_clip(RT[6], -1.0, 1.0), out=DX[4])
+            np.subtract(psi, spsi - np.pi, out=DX[5])
+            np.remainder(DX[5], two_pi, out=DX[5])
+            DX[5] -= np.pi
+            np.einsum("jin,jn->in", R3, vw, out=DX[6:9])  # R^T v: body FLU velocity
+            DX[7:9] *= -1.0
+            DX[9] = VT[3]
+            np.negative(VT[4:6], out=DX[10:12])
+            wr = wr_bar + np.einsum("ijn,jn->in", A_act, minusK @ DX)
+            saturated = ((wr < 0.0) | (wr > wr_max)).any(axis=0)
             om = _clip(wr, 0.0, wr_max)
             om *= om
-            # the metrics want the state itself: restore position and heading
-            x[:, 0], x[:, 1], x[:, 2], x[:, 5] = qpos[:, 0], -qpos[:, 1], -qpos[:, 2], psi
-            counting = k >= count_from
-            if all_live:
-                acc.update(None, x, om * alive, saturated, counting)
-            else:
-                acc.update(live, x[live], (om * alive)[live], saturated[live], counting[live])
-            sat_prev[:] = saturated
+            # --- metrics, on the runs that count ---
+            d = QT - sp_mj
+            acc.update(np.einsum("in,in->n", d, d), RT[8], om * alive, saturated, counting)
+            sat_prev = saturated
             if k == n_steps:
+                i = live[counting[live]]
+                acc.last_x[i] = _paper_states_from_xmat(qpos[i], qvel[i], xmat[i, body])
                 done[live] = True
                 break
             om *= om
             om *= b
-            ctrl[:] = om  # runs that ended are not stepped: their ctrl does not matter
+            ctrl[:] = om.T  # runs that ended are not stepped: their ctrl does not matter
             # --- Eq 8-9 in world coordinates, as in flight.fly ---
-            R = xmat[:, body]
-            vw = qvel[:, 0:3]
-            zb = R[:, [2, 5, 8]]
-            V = np.sqrt(np.einsum("ij,ij->i", vw, vw))
-            vz_b = KT * np.einsum("ij,ij->i", vw, zb)
-            xfrc[:, body, 0:3] = -(KT + KD * V)[:, None] * vw + vz_b[:, None] * zb
+            V = np.sqrt(np.einsum("in,in->n", vw, vw))
+            vz_b = np.einsum("in,in->n", vw, zb)
+            vz_b *= KT
+            V *= KD
+            V += KT
+            F = zb * vz_b
+            F -= vw * V
+            xfrc[:, body, 0:3] = F.T
             if disturbed:  # constant body torque, to world
-                xfrc[:, body, 3:6] = np.einsum("nij,nj->ni", R.reshape(-1, 3, 3), tau_flu)
-            batch.step(ids=None if all_live else live, stage=VEL)
+                xfrc[:, body, 3:6] = np.einsum("nij,nj->ni", xmat[:, body].reshape(-1, 3, 3), tau_flu)
+            batch.step(ids=None if live is ids else live, stage=VEL)
             # --- end of flight: ground contact or loss of attitude (flight.fly's order) ---
-            if all_live:
-                upside, hit = xmat[:, body, 8] < 0.0, ncon > 0
-            else:
-                upside, hit = xmat[live, body, 8] < 0.0, ncon[live] > 0
-            ended = hit | upside
+            ended = (ncon > 0) | (xmat[:, body, 8] < 0.0)
+            if live is not ids:
+                ended &= ~done
             if ended.any():
-                crashed = live[ended]
-                end_reason[crashed] = np.where(upside[ended], "attitude_lost", "ground_contact")
+                crashed = np.flatnonzero(ended)
+                upside = xmat[crashed, body, 8] < 0.0
+                end_reason[crashed] = np.where(upside, "attitude_lost", "ground_contact")
                 done[crashed] = True
+                live = ids[~done]
                 # the final sample at the end of the flight, as flight.fly records it
-                xc = _paper_states_from_xmat(qpos[crashed], qvel[crashed], xmat[crashed, body])
-                omc = np.clip(wr[crashed], 0.0, wr_max) ** 2 * alive[crashed]
-                acc.update(crashed, xc, omc, sat_prev[crashed], k + 1 >= count_from[crashed])
+                i = crashed[(k + 1 >= count_from[crashed])]
+                if i.size:
+                    xc = _paper_states_from_xmat(qpos[i], qvel[i], xmat[i, body])
+                    omc = np.clip(wr[:, i], 0.0, wr_max) ** 2 * alive[:, i]
+                    acc.update_runs(i, xc, omc, sat_prev[i])
+                counting[crashed] = False
             if progress is not None and k % 200 == 0:
                 progress(k / n_steps)
     except KeyboardInterrupt:
