@@ -19,6 +19,7 @@ runs had already ended.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import math
 import os
@@ -294,6 +295,8 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
     interrupted = False
     VEL = mujoco.mjtStage.mjSTAGE_VEL.value
     two_pi = 2 * np.pi
+    gc_was_on = gc.isenabled()
+    gc.disable()  # the loop makes no reference cycles; the collector would only rescan
     try:
         for k in range(n_steps + 1):
             if k in kill_at:
@@ -379,6 +382,9 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
                 progress(k / n_steps)
     except KeyboardInterrupt:
         interrupted = True
+    finally:
+        if gc_was_on:
+            gc.enable()
     wall = time.perf_counter() - t0
     if progress is not None and not interrupted:
         progress(1.0)
