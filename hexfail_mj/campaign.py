@@ -334,8 +334,8 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
             DX[9] = VT[3]
             np.negative(VT[4:6], out=DX[10:12])
             wr = wr_bar + np.einsum("ijn,jn->in", A_act, minusK @ DX)
-            saturated = ((wr < 0.0) | (wr > wr_max)).any(axis=0)
             om = _clip(wr, 0.0, wr_max)
+            saturated = (om != wr).any(axis=0)  # clipped at 0 or sqrt(omega_max), as flight.fly counts it
             om *= om
             # --- metrics, on the runs that count ---
             d = QT - sp_mj

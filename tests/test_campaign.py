@@ -10,22 +10,22 @@ from hexfail_mj.campaign import CampaignConfig, draw_scenarios, run_batch
 from hexfail_mj.classification import analyze_set
 from hexfail_mj.flight import FlightConfig, fly
 from hexfail_mj.metrics import flight_metrics, verdict, verdict_of
+from hexfail_mj.params import HexParams
 
 
-def test_campaign_run_equals_single_flight():
-    """The same scenario flown in the batch and by fly: same verdict and metrics."""
-    cfg = CampaignConfig(sets=((0, 2, 4), (0,), (0, 1), (0, 1, 2)), runs=2, seed=3, duration_s=4.0)
+def _assert_batch_equals_fly(cfg, p=None):
     scen = draw_scenarios(cfg)
-    res = run_batch(scen, duration_s=4.0, threads=2, detect_delay_s=cfg.detect_delay_s)
+    res = run_batch(scen, duration_s=cfg.duration_s, threads=2, p=p, detect_delay_s=cfg.detect_delay_s)
     for i, s in enumerate(scen):
         rec = fly(
             FlightConfig(
                 failed=s.failed,
                 at_s=s.at_s,
-                duration_s=4.0,
+                duration_s=cfg.duration_s,
                 x0=s.x0,
                 detect_delay_s=cfg.detect_delay_s,
                 disturbance_torque_nm=s.torque_nm,
+                **({} if p is None else {"params": p}),
             )
         )
         m = flight_metrics(rec)
@@ -33,6 +33,21 @@ def test_campaign_run_equals_single_flight():
         assert verdict_of(res.metrics[i], res.reasons[i]) == verdict(rec, m)
         for k, v in m.items():
             assert res.metrics[i][k] == pytest.approx(v, rel=1e-6, abs=1e-9), (s.failed, k)
+    return res
+
+
+def test_campaign_run_equals_single_flight():
+    """The same scenario flown in the batch and by fly: same verdict and metrics."""
+    cfg = CampaignConfig(sets=((0, 2, 4), (0,), (0, 1), (0, 1, 2)), runs=2, seed=3, duration_s=4.0)
+    _assert_batch_equals_fly(cfg)
+
+
+def test_campaign_saturation_equals_single_flight():
+    """With a 520 rad/s rotor limit (Case 5 trims at 513 rad/s) and large offsets the
+    rotors saturate; the batch counts the saturated time as fly does."""
+    cfg = CampaignConfig(sets=((), (0, 2, 4)), runs=2, seed=5, duration_s=3.0, offset_scale=8.0)
+    res = _assert_batch_equals_fly(cfg, HexParams(omega_max=520.0))
+    assert sum(m["saturated_s"] > 0 for m in res.metrics) >= 2
 
 
 def test_seed_reproducibility():
