@@ -10,7 +10,8 @@
    on the same model and stepping (persistent, stage VEL): the engine's ceiling.
 3. Video: a 10 s flight rendered to 640x480 at 30 fps, split into physics,
    rendering and encoding.
-4. Analysis: all 63 failure sets classified.
+4. Analysis: all 63 failure sets classified, in process and as the
+   ``analyze --all --json`` command (interpreter start and imports included).
 
 Targets (README): closed loop <= 3x the bare step, campaign >= 70 % of the
 ceiling, video <= 6 s, analysis < 1 s. Machines are noisy: medians of
@@ -173,6 +174,19 @@ def analysis(repeats: int) -> float:
     return statistics.median(times)
 
 
+def analysis_cli(repeats: int) -> float:
+    """Wall time of ``python -m hexfail_mj.analyze --all --json`` as a user runs it (imports included)."""
+    import subprocess
+
+    cmd = [sys.executable, "-m", "hexfail_mj.analyze", "--all", "--json"]
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
 def _main(argv) -> int:
     ap = ArgumentParser(prog=PROG, description="Speed figures of hexfail_mj.")
     ap.add_argument("--json", action="store_true")
@@ -192,6 +206,7 @@ def _main(argv) -> int:
     res["campaign"] = campaign((32, 64) if args.quick else (256, 1024), max(1, reps // 2 + 1))
     res["video"] = video()
     res["analysis_all_s"] = analysis(reps)
+    res["analysis_cli_s"] = analysis_cli(reps)
     if args.json:
         print(json.dumps(res, indent=1))
         return 0
@@ -213,7 +228,10 @@ def _main(argv) -> int:
         f"video       : {v['total_s']:.2f} s = physics {v['physics_s']:.2f} + render {v['render_s']:.2f} "
         f"+ encode {v['encode_s']:.2f} ({v['frames']} frames 640x480; target <= 6 s)"
     )
-    print(f"analysis    : all 63 sets in {res['analysis_all_s']:.3f} s (target < 1 s)")
+    print(
+        f"analysis    : all 63 sets in {res['analysis_all_s']:.3f} s (target < 1 s); "
+        f"'analyze --all --json' whole, imports included: {res['analysis_cli_s']:.2f} s"
+    )
     return 0
 
 

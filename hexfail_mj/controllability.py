@@ -1,7 +1,11 @@
 r"""Controllability of the pair (A, B_c), B_c = B W_k M (Eq 33-35, 42-47).
 
-* :func:`ctrb_rank`: rank of the controllability matrix U = [B, AB, ..., A^11 B]
-  (python-control ``ctrb``), by SVD of the column-normalised U.
+* :func:`controllability_matrix`: U = [B, AB, ..., A^11 B] (Eq 42), the same
+  construction and the same numbers as python-control's ``ctrb`` (a test holds
+  them equal for all 63 failure sets), without importing python-control: its
+  import (matplotlib, scipy.signal) costs 0.9 s, more than classifying all 63
+  sets does.
+* :func:`ctrb_rank`: rank of U, by SVD of the column-normalised U.
 * :func:`uncontrollable_modes`: the PBH test of Eq 44,
   rank [lambda I - A | B] < n, for every eigenvalue lambda of A.
 * :func:`controllable_subspace`: an orthonormal basis of R(U) (Eq 45, 47).
@@ -9,12 +13,12 @@ r"""Controllability of the pair (A, B_c), B_c = B W_k M (Eq 33-35, 42-47).
 
 from __future__ import annotations
 
-import control
 import numpy as np
 import scipy.linalg
 
 __all__ = [
     "CTRB_RTOL",
+    "controllability_matrix",
     "ctrb_rank",
     "controllable_subspace",
     "uncontrollable_modes",
@@ -34,8 +38,28 @@ def _rank(M: np.ndarray, rtol: float) -> int:
     return 0 if s.size == 0 or s[0] == 0 else int(np.sum(s > rtol * s[0]))
 
 
+def controllability_matrix(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    r"""U = [B, AB, ..., A^{n-1} B] (Eq 42), n x nm; equals ``control.ctrb(A, B)``.
+
+    Parameters
+    ----------
+    A : ndarray (n, n)
+    B : ndarray (n, m)
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n, m = B.shape
+    if A.shape != (n, n):
+        raise ValueError(f"A must be {n} x {n} for B of {n} rows, got {A.shape}")
+    U = np.zeros((n, n * m))
+    U[:, :m] = B
+    for k in range(1, n):
+        U[:, k * m : (k + 1) * m] = A @ U[:, (k - 1) * m : k * m]
+    return U
+
+
 def _ctrb_normalised(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    U = np.asarray(control.ctrb(A, B))
+    U = controllability_matrix(A, B)
     norms = np.linalg.norm(U, axis=0)
     norms[norms == 0] = 1.0
     return U / norms

@@ -131,15 +131,25 @@ def _solve(W: np.ndarray, rhs: np.ndarray, zero: np.ndarray, t_max: float = np.i
     if r is None:
         return None
     forced = zero.copy()
-    if r.x[-1] <= 1e-9 * t_total:
+    tiny = 1e-9 * t_total
+    if r.x[-1] <= tiny:
         # some working rotor may be (nearly) zero in every trim: its largest thrust
+        # decides. A trim already found with t_j > tiny proves rotor j is not forced
+        # off, so only the others need their own LP.
         bounds = [(0.0, 0.0) if z else (0.0, hi) for z in zero]
+        shown_on = r.x[:n] > tiny
         for j in np.flatnonzero(~zero):
+            if shown_on[j]:
+                continue
             c = np.zeros(n)
             c[j] = -1.0
             rj = linprog(c, A_eq=Wn, b_eq=rn, bounds=bounds, method="highs")
-            if rj.status == 0 and -rj.fun <= 1e-9 * t_total:
+            if rj.status != 0:
+                continue
+            if -rj.fun <= tiny:
                 forced[j] = True
+            else:
+                shown_on |= rj.x > tiny
         r = maxmin(forced)
         if r is None:
             return None

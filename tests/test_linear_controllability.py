@@ -7,6 +7,7 @@ import scipy.linalg
 from hexfail_mj.allocation import allocate
 from hexfail_mj.classification import PAPER_CASES
 from hexfail_mj.controllability import (
+    controllability_matrix,
     controllable_initial_condition,
     controllable_subspace,
     ctrb_rank,
@@ -79,6 +80,34 @@ def test_case0_fully_controllable_eq42(p):
     A = state_matrix(p)
     np.testing.assert_allclose(Bc(p, 0), input_matrix(p), rtol=1e-12, atol=1e-9)  # Eq 42: B_c = B (entries ~1e2)
     assert ctrb_rank(A, Bc(p, 0)) == 12
+
+
+def test_controllability_matrix_equals_python_control_ctrb(p):
+    """Eq 42's U as built here is python-control's ctrb, number for number, for
+    every failure set that has an allocation (and for a random pair)."""
+    import itertools
+
+    import control
+
+    from hexfail_mj.allocation import NoAllocationError
+    from hexfail_mj.trim import NoHoverTrimError
+
+    A = state_matrix(p)
+    checked = 0
+    for k in range(0, 7):
+        for failed in itertools.combinations(range(6), k):
+            try:
+                B = input_matrix(p) @ allocate(find_trim(failed, p), p).realised
+            except (NoHoverTrimError, NoAllocationError):
+                continue
+            np.testing.assert_array_equal(controllability_matrix(A, B), control.ctrb(A, B))
+            checked += 1
+    assert checked == 1 + 9 + 8  # healthy, yaw_balanced, yaw_spinning (the allocatable sets)
+    rng = np.random.default_rng(0)
+    A, B = rng.normal(size=(5, 5)), rng.normal(size=(5, 2))
+    np.testing.assert_array_equal(controllability_matrix(A, B), control.ctrb(A, B))
+    with pytest.raises(ValueError, match="A must be 5 x 5"):
+        controllability_matrix(np.eye(4), B)
 
 
 @pytest.mark.parametrize("case", [1, 2, 3, 5])
