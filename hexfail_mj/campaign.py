@@ -277,6 +277,7 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
 
     tau_flu = np.array([s.torque_nm for s in scenarios]) * np.array([1.0, -1.0, -1.0])  # FRD -> FLU
     disturbed = bool(np.any(tau_flu))
+    tau_flu_T = np.ascontiguousarray(tau_flu.T)
     acc = RunningMetrics(N, n_rot, setpoint, dt)
     alive = np.ones((n_rot, N))
     done = np.zeros(N, dtype=bool)
@@ -351,15 +352,14 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
             ctrl[:] = om.T  # runs that ended are not stepped: their ctrl does not matter
             # --- Eq 8-9 in world coordinates, as in flight.fly ---
             V = np.sqrt(np.einsum("in,in->n", vw, vw))
-            vz_b = np.einsum("in,in->n", vw, zb)
-            vz_b *= KT
+            vz_b = DX[8] * -KT  # v . z_b: the body-z velocity (FLU), the negated paper w
             V *= KD
             V += KT
             F = zb * vz_b
             F -= vw * V
             xfrc[:, body, 0:3] = F.T
             if disturbed:  # constant body torque, to world
-                xfrc[:, body, 3:6] = np.einsum("nij,nj->ni", xmat[:, body].reshape(-1, 3, 3), tau_flu)
+                xfrc[:, body, 3:6] = np.einsum("ijn,jn->ni", R3, tau_flu_T)
             batch.step(ids=None if live is ids else live, stage=VEL)
             # --- end of flight: ground contact or loss of attitude (flight.fly's order) ---
             ended = (ncon > 0) | (xmat[:, body, 8] < 0.0)
