@@ -49,18 +49,13 @@ def _bare_step_us(model, n: int) -> float:
 def _setup_s(cfg, K) -> float:
     """What fly() does before its first step: model, data, both controllers and their laws."""
     import mujoco
-    import numpy as np
 
-    from .controller import straight_line_command
     from .flight import _controllers
     from .model import load_model
 
     t = time.perf_counter()
-    model = load_model(cfg.params)
-    mujoco.MjData(model)
-    healthy, failure = _controllers(cfg, K, np.array([0.0, 0.0, -cfg.altitude_m, 0.0]))
-    straight_line_command(healthy, cfg.params.b)
-    straight_line_command(failure, cfg.params.b)
+    mujoco.MjData(load_model(cfg.params))
+    _controllers(cfg, K)
     return time.perf_counter() - t
 
 

@@ -151,13 +151,6 @@ class RunningMetrics:
 _clip = np._core.umath.clip if hasattr(np, "_core") else np.clip
 
 
-def _ra(c) -> np.ndarray:
-    """Diagonal of R_a for a controller's trim."""
-    from .trim import failure_mask
-
-    return failure_mask(c.trim.failed, c.omega_r_bar.size)
-
-
 def _paper_states_from_xmat(qpos, qvel, R, out=None):
     """Vectorised paper state from qpos (N, 7), qvel (N, 6) and a current xmat (N, 9).
 
@@ -233,13 +226,10 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
     # Omega_r = trim + R_a M (-K dx): K is common, so u_c = -K dx is one product
     # for all runs and only the 6 x 4 allocations R_a M differ per run.
     # Per-step arrays are (quantity, run): contiguous rows for numpy.
-    def ram(c):
-        return np.diag(_ra(c)) @ c.allocation.M
-
     minusK = -np.asarray(K)
     n_rot = healthy.omega_r_bar.size
-    A_act = np.repeat(ram(healthy)[:, :, None], N, axis=2)  # (6, 4, N), the controller in use
-    A_post = np.stack([ram(per_set[s.failed]) for s in scenarios], axis=2)
+    A_act = np.repeat(healthy.RaM[:, :, None], N, axis=2)  # (6, 4, N), the controller in use
+    A_post = np.stack([per_set[s.failed].RaM for s in scenarios], axis=2)
     wr_bar = np.repeat(healthy.omega_r_bar[:, None], N, axis=1)  # (6, N)
     wr_post = np.stack([per_set[s.failed].omega_r_bar for s in scenarios], axis=1)
     wr_max = healthy.omega_r_max

@@ -47,8 +47,10 @@ class Controller:
         Healthy LQR gain (Section 5.1), never redesigned.
     trim : Trim
     allocation : Allocation
+    RaM : ndarray (n, 4)
+        R_a M: Delta Omega_r per unit commanded thrust and moments (Figure 4).
     G : ndarray (n, 12)
-        R_a M (-K): Delta Omega_r per unit state error.
+        RaM (-K): Delta Omega_r per unit state error.
     omega_r_bar : ndarray (n,)
         Trim in the paper's variable Omega_r = sqrt(Omega).
     omega_r_max : float
@@ -62,6 +64,7 @@ class Controller:
     K: np.ndarray
     trim: Trim
     allocation: Allocation
+    RaM: np.ndarray
     G: np.ndarray
     omega_r_bar: np.ndarray
     omega_r_max: float
@@ -129,12 +132,13 @@ def make_controller(
                 raise
             allocation = truncated_allocation(trim, p, layout)
     ra = failure_mask(trim.failed, layout.n_rotors)
-    G = (ra[:, None] * allocation.M) @ (-np.asarray(K))
+    RaM = ra[:, None] * allocation.M
     return Controller(
         K=np.asarray(K),
         trim=trim,
         allocation=allocation,
-        G=G,
+        RaM=RaM,
+        G=RaM @ (-np.asarray(K)),
         omega_r_bar=trim.omega_r.copy(),
         omega_r_max=math.sqrt(p.omega_max),
         setpoint=np.asarray(setpoint, dtype=float),
@@ -177,12 +181,11 @@ def straight_line_command(c: Controller, b: float, rel_tol: float = 1e-12):
         the generated code.
     """
     Kn = -np.asarray(c.K, dtype=float)
-    A = failure_mask(c.trim.failed, len(c.omega_r_bar))[:, None] * np.asarray(c.allocation.M, dtype=float)
+    A = np.asarray(c.RaM, dtype=float)
     n = A.shape[0]
 
     def terms(row, names, scale):
-        kept = [f"{v!r} * {nm}" for v, nm in zip(row.tolist(), names, strict=True) if abs(v) > rel_tol * scale]
-        return kept
+        return [f"{v!r} * {nm}" for v, nm in zip(row.tolist(), names, strict=True) if abs(v) > rel_tol * scale]
 
     dx = [f"e{j}" for j in range(Kn.shape[1])]
     lines = [f"def command(ctrl, {', '.join(dx)}):"]

@@ -31,7 +31,7 @@ import math
 import mujoco
 import numpy as np
 
-from .controller import Controller, make_controller, straight_line_command
+from .controller import make_controller, straight_line_command
 from .frames import mujoco_state, paper_states
 from .layout import PNPNPN, RotorLayout
 from .lqr import design_lqr
@@ -202,13 +202,24 @@ def _stack(rows: list, width: int) -> np.ndarray:
     return np.fromiter(itertools.chain.from_iterable(rows), float, count=len(rows) * width).reshape(-1, width)
 
 
-def _controllers(cfg: FlightConfig, K: np.ndarray, setpoint) -> tuple[Controller, Controller]:
-    p, layout = cfg.params, cfg.layout
+def hover_setpoint(cfg: FlightConfig) -> np.ndarray:
+    """The hover the flight holds: (x, y, z) NED [m] and heading psi [rad]."""
+    return np.array([0.0, 0.0, -cfg.altitude_m, 0.0])
+
+
+def _controllers(cfg: FlightConfig, K: np.ndarray):
+    """The flight's controller set-up: healthy and failure controllers and their straight-line laws.
+
+    Returns ``(healthy, failure, healthy_law, failure_law)``; without a
+    failure, the failure entries are the healthy ones.
+    """
+    p, layout, setpoint = cfg.params, cfg.layout, hover_setpoint(cfg)
     healthy = make_controller((), p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame)
+    healthy_law = straight_line_command(healthy, p.b)
     if not cfg.failed:
-        return healthy, healthy
+        return healthy, healthy, healthy_law, healthy_law
     failed = make_controller(cfg.failed, p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame, best_effort=True)
-    return healthy, failed
+    return healthy, failed, healthy_law, straight_line_command(failed, p.b)
 
 
 def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | None = None) -> FlightRecord:
@@ -233,11 +244,11 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     model.opt.integrator = INTEGRATORS[cfg.integrator]
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "hover"))
-    setpoint = np.array([0.0, 0.0, -cfg.altitude_m, 0.0])
+    setpoint = hover_setpoint(cfg)
     x_start = np.asarray(cfg.x0, dtype=float).copy()
     x_start[2] += setpoint[2]
     data.qpos[:7], data.qvel[:6] = mujoco_state(x_start)
-    healthy, failure = _controllers(cfg, K, setpoint)
+    healthy, failure, command, failure_command = _controllers(cfg, K)
 
     acts = rotor_ids(model, n)
     body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hexacopter")
@@ -278,8 +289,6 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
 
     minimum = np.minimum
     uclip = np._core.umath.clip if hasattr(np, "_core") else np.clip  # the ufunc, not np.clip's wrapper
-    command = straight_line_command(healthy, b)
-    failure_command = straight_line_command(failure, b) if cfg.failed else command
     q_list, v_list, wr_list, plant_list = [], [], [], []
     # Euler: mj_step1 makes xmat current before the controller runs, mj_step2
     # integrates (= mj_step). RK4 needs mj_step whole: R from the quaternion.
