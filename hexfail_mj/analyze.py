@@ -56,7 +56,7 @@ HEADER = (
 
 
 def _detail(a, p) -> str:
-    from .linear_model import STATE_NAMES
+    from .analysis.linear_model import STATE_NAMES
 
     lines = [
         f"failed motors : {format_set(a.failed)}"
@@ -93,9 +93,9 @@ def _detail(a, p) -> str:
 
 def _main(argv) -> int:
     args = _parser().parse_args(argv)
-    from .classification import PAPER_CASES, analyze_all, analyze_set
-    from .layout import LAYOUTS
-    from .params import HexParams
+    from .analysis.classification import PAPER_CASES, analyze_all, analyze_set
+    from .analysis.layout import LAYOUTS
+    from .analysis.params import HexParams
 
     if args.layout not in LAYOUTS:
         raise UsageError(f"--layout {args.layout!r}: choose one of {', '.join(LAYOUTS)}")

@@ -50,8 +50,8 @@ def _setup_s(cfg, K) -> float:
     """What fly() does before its first step: model, data, both controllers and their laws."""
     import mujoco
 
-    from .flight import _controllers
-    from .model import load_model
+    from .sim.flight import _controllers
+    from .sim.model import load_model
 
     t = time.perf_counter()
     mujoco.MjData(load_model(cfg.params))
@@ -67,9 +67,9 @@ def closed_loop(repeats: int) -> dict:
     flight, measured on its own and reported as ``flight_setup_ms``);
     ``flight_us_per_step`` is fly() whole.
     """
-    from .flight import FlightConfig, fly
-    from .lqr import design_lqr
-    from .model import load_model
+    from .analysis.lqr import design_lqr
+    from .sim.flight import FlightConfig, fly
+    from .sim.model import load_model
 
     cfg = FlightConfig(failed=(0, 2, 4))
     K = design_lqr(p=cfg.params).K
@@ -105,7 +105,7 @@ def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
     from mujoco.batch import Batch
 
     from .campaign import CampaignConfig, draw_scenarios, run_batch
-    from .model import load_model
+    from .sim.model import load_model
 
     out = []
     for n in sizes:
@@ -140,8 +140,8 @@ def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
 
 
 def video() -> dict:
-    from .flight import FlightConfig, fly
-    from .video import render_video
+    from .sim.flight import FlightConfig, fly
+    from .viz.video import render_video
 
     t = time.perf_counter()
     rec = fly(FlightConfig(failed=(0, 2, 4)))
@@ -158,7 +158,7 @@ def video() -> dict:
 
 
 def analysis(repeats: int) -> float:
-    from .classification import analyze_all
+    from .analysis.classification import analyze_all
 
     analyze_all()  # imports and caches warm
     times = []
@@ -190,7 +190,7 @@ def _main(argv) -> int:
     args = ap.parse_args(argv)
     if args.repeats < 1:
         raise UsageError("--repeats must be >= 1")
-    from .video import GLUnavailableError, ensure_gl
+    from .viz.video import GLUnavailableError, ensure_gl
 
     try:
         ensure_gl()

@@ -5,7 +5,7 @@ vectorised copy of the paper's controller serves them all. Each run draws
 an initial offset around Section 5.1's, a kill time, and optionally a plant
 mass and inertia spread (the controller keeps the nominal model, as a real
 one would). Verdicts and metrics come from the same functions as a single
-``fly`` (:mod:`hexfail_mj.metrics`), reduced step by step.
+``fly`` (:mod:`hexfail_mj.results.metrics`), reduced step by step.
 
 Example::
 
@@ -78,7 +78,7 @@ class CampaignConfig:
 
 def draw_scenarios(cfg: CampaignConfig, timestep_s: float = 0.001) -> list[Scenario]:
     """All runs of a campaign, reproducible from ``cfg.seed`` (set by set, run by run)."""
-    from .simulate import PAPER_X0
+    from .analysis.simulate import PAPER_X0
 
     rng = np.random.default_rng(cfg.seed)
     out = []
@@ -95,7 +95,7 @@ def draw_scenarios(cfg: CampaignConfig, timestep_s: float = 0.001) -> list[Scena
 
 
 class RunningMetrics:
-    """The reductions of :func:`hexfail_mj.metrics.flight_metrics`, over many runs at once.
+    """The reductions of :func:`hexfail_mj.results.metrics.flight_metrics`, over many runs at once.
 
     Monotone stand-ins are kept per control sample (squared position error;
     cos(tilt) = cos(phi) cos(theta), which is R_33 of the attitude) and turned
@@ -132,7 +132,7 @@ class RunningMetrics:
         self.last_x[idx] = x
 
     def metrics(self, i: int) -> dict[str, float]:
-        from .metrics import heading_error, metrics_dict, position_error, speed
+        from .results.metrics import heading_error, metrics_dict, position_error, speed
 
         x = self.last_x[i]
         return metrics_dict(
@@ -191,7 +191,7 @@ def run_batch(
     The controller is the paper's (healthy LQR gain, re-trim and allocation
     per failure set, heading-frame position error), vectorised over the runs
     and evaluated between Batch steps; the physics is that of
-    :func:`hexfail_mj.flight.fly` with Euler at 1 ms and control at 1 kHz.
+    :func:`hexfail_mj.sim.flight.fly` with Euler at 1 ms and control at 1 kHz.
     ``progress(fraction)`` is called now and then.
     """
     return _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_delay_s)
@@ -202,11 +202,11 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
     import mujoco
     from mujoco.batch import Batch
 
-    from .controller import make_controller
-    from .frames import mujoco_state
-    from .lqr import design_lqr
-    from .model import load_model, rotor_ids
-    from .params import HexParams
+    from .analysis.controller import make_controller
+    from .analysis.lqr import design_lqr
+    from .analysis.params import HexParams
+    from .sim.frames import mujoco_state
+    from .sim.model import load_model, rotor_ids
 
     p = p or HexParams()
     N = len(scenarios)
@@ -383,8 +383,8 @@ def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_d
 
 def summarize(scenarios, metrics, reasons, sets, p=None) -> list[dict]:
     """The per-set table: counts of each verdict and percentiles of the metrics."""
-    from .classification import analyze_set
-    from .metrics import verdict_of
+    from .analysis.classification import analyze_set
+    from .results.metrics import verdict_of
 
     out = []
     for failed in sets:
@@ -408,7 +408,7 @@ def summarize(scenarios, metrics, reasons, sets, p=None) -> list[dict]:
 
 
 def _representatives() -> list[tuple[int, ...]]:
-    from .classification import symmetry_classes
+    from .analysis.classification import symmetry_classes
 
     reps: dict[int, tuple[int, ...]] = {}
     for s, c in sorted(symmetry_classes().items(), key=lambda kv: (len(kv[0]), kv[0])):
@@ -468,8 +468,8 @@ def _plot(scenarios, metrics, reasons, sets, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .metrics import verdict_of
-    from .plots import save_atomic
+    from .results.metrics import verdict_of
+    from .viz.plots import save_atomic
 
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.5))
     labels = [format_set(s) for s in sets]
@@ -615,7 +615,7 @@ def _main(argv) -> int:
     }
     _write_atomic(out / "campaign.json", json.dumps(summary, indent=1) + "\n")
     _write_atomic(out / "campaign.csv", _csv(rows))
-    from .metrics import metrics_dict, verdict_of
+    from .results.metrics import metrics_dict, verdict_of
 
     run_lines = ["failed,at_s,mass_scale,end_reason,verdict," + ",".join(metrics_dict(*[0] * 8))]
     for s, m, r in zip(scenarios, metrics, reasons, strict=True):

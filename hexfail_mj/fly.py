@@ -93,7 +93,7 @@ def _parse(argv):
         raise UsageError(f"--at {args.at:g} s is beyond --duration {args.duration:g} s")
     if args.rate <= 0 or args.fps <= 0:
         raise UsageError("--rate and --fps must be > 0")
-    from .layout import LAYOUTS
+    from .analysis.layout import LAYOUTS
 
     if args.layout not in LAYOUTS:
         raise UsageError(f"--layout {args.layout!r}: choose one of {', '.join(LAYOUTS)}")
@@ -136,16 +136,16 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv) -> int:
     args, failed, video, log, plot = _parse(argv)
     if video is not None:
-        from .video import GLUnavailableError, ensure_gl
+        from .viz.video import GLUnavailableError, ensure_gl
 
         try:
             ensure_gl()
         except GLUnavailableError as e:
             raise UsageError(str(e)) from None
-    from .classification import analyze_set
-    from .flight import FlightConfig, FlightConfigError, fly
-    from .layout import LAYOUTS
-    from .metrics import flight_metrics, verdict
+    from .analysis.classification import analyze_set
+    from .analysis.layout import LAYOUTS
+    from .results.metrics import flight_metrics, verdict
+    from .sim.flight import FlightConfig, FlightConfigError, fly
 
     cfg = FlightConfig(
         failed=failed,
@@ -168,15 +168,15 @@ def _main(argv) -> int:
     m = flight_metrics(rec)
     v = verdict(rec, m)
     if video is not None:
-        from .video import render_video
+        from .viz.video import render_video
 
         render_video(rec, video, args.width, args.height, args.fps, verdict_text=v)
     if log is not None:
-        from .record_io import write_log
+        from .results.record_io import write_log
 
         write_log(rec, log)
     if plot is not None:
-        from .plots import plot_flight
+        from .viz.plots import plot_flight
 
         plot_flight(rec, plot, verdict_text=v)
     if args.json:

@@ -39,11 +39,11 @@ def scenarios():
 
 def run_scenario(failed, model: str, controllable_ic: bool, t_end_s: float = 10.0, p=None):
     """Simulate one scenario; returns (record, x0)."""
-    from .controllability import controllable_initial_condition
-    from .controller import make_controller
-    from .linear_model import input_matrix, state_matrix
-    from .params import HexParams
-    from .simulate import PAPER_X0, simulate_linear, simulate_nonlinear
+    from .analysis.controllability import controllable_initial_condition
+    from .analysis.controller import make_controller
+    from .analysis.linear_model import input_matrix, state_matrix
+    from .analysis.params import HexParams
+    from .analysis.simulate import PAPER_X0, simulate_linear, simulate_nonlinear
 
     p = p or HexParams()
     ctrl = make_controller(failed, p, best_effort=True)
@@ -67,7 +67,7 @@ def _main(argv) -> int:
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {args.out!r} exists and is not a folder")
     out.mkdir(parents=True, exist_ok=True)
-    from .plots import plot_eom
+    from .viz.plots import plot_eom
 
     for name, figs, failed, model, cic in scenarios():
         rec, x0 = run_scenario(failed, model, cic, args.duration)

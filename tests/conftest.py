@@ -6,7 +6,7 @@ os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 import pytest  # noqa: E402
 
-from hexfail_mj.params import HexParams  # noqa: E402
+from hexfail_mj.analysis.params import HexParams  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -17,6 +17,6 @@ def p() -> HexParams:
 
 @pytest.fixture(scope="session")
 def K(p):
-    from hexfail_mj.lqr import design_lqr
+    from hexfail_mj.analysis.lqr import design_lqr
 
     return design_lqr(p=p).K

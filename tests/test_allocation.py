@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from hexfail_mj.allocation import NoAllocationError, allocate, truncated_allocation
-from hexfail_mj.classification import PAPER_CASES
-from hexfail_mj.layout import PNPNPN, RotorLayout
-from hexfail_mj.trim import find_trim
+from hexfail_mj.analysis.allocation import NoAllocationError, allocate, truncated_allocation
+from hexfail_mj.analysis.classification import PAPER_CASES
+from hexfail_mj.analysis.layout import PNPNPN, RotorLayout
+from hexfail_mj.analysis.trim import find_trim
 
 R3 = math.sqrt(3)
 

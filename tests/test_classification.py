@@ -4,8 +4,7 @@ import json
 
 import pytest
 
-from hexfail_mj.analyze import main as analyze_main
-from hexfail_mj.classification import (
+from hexfail_mj.analysis.classification import (
     CLASSES,
     PAPER_CASES,
     all_failure_sets,
@@ -13,7 +12,8 @@ from hexfail_mj.classification import (
     analyze_set,
     symmetry_classes,
 )
-from hexfail_mj.layout import PNPNPN, PPNNPN
+from hexfail_mj.analysis.layout import PNPNPN, PPNNPN
+from hexfail_mj.analyze import main as analyze_main
 
 # Section 4.8: Cases 1/2 yaw uncontrolled, 3 and 5 spin, 4, 6, 7 uncontrollable
 EXPECTED = {

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from hexfail_mj.controller import make_controller, straight_line_command
-from hexfail_mj.layout import PPNNPN
+from hexfail_mj.analysis.controller import make_controller, straight_line_command
+from hexfail_mj.analysis.layout import PPNNPN
 
 
 def _check(c, p, rng, scale):

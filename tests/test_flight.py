@@ -4,13 +4,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from hexfail_mj.classification import PAPER_CASES
-from hexfail_mj.controller import make_controller
-from hexfail_mj.flight import FlightConfig, FlightConfigError, fly
-from hexfail_mj.metrics import HOLD_M, flight_metrics, verdict
-from hexfail_mj.model import load_model, rotor_ids
-from hexfail_mj.params import HexParams
-from hexfail_mj.simulate import PAPER_X0, simulate_nonlinear
+from hexfail_mj.analysis.classification import PAPER_CASES
+from hexfail_mj.analysis.controller import make_controller
+from hexfail_mj.analysis.params import HexParams
+from hexfail_mj.analysis.simulate import PAPER_X0, simulate_nonlinear
+from hexfail_mj.results.metrics import HOLD_M, flight_metrics, verdict
+from hexfail_mj.sim.flight import FlightConfig, FlightConfigError, fly
+from hexfail_mj.sim.model import load_model, rotor_ids
 
 
 def wrap(a):
@@ -126,7 +126,7 @@ def test_inlined_state_equals_frames(p):
     """The hot loop's inlined state conversion and control law equal the library's:
     the recorded command is reproduced from the recorded state (frames.paper_states)
     by Controller.rotor_speeds, before and after the kill, spinning or not."""
-    from hexfail_mj.controller import make_controller
+    from hexfail_mj.analysis.controller import make_controller
 
     rec = fly(FlightConfig(failed=(0, 2, 4), duration_s=4.0))
     healthy = make_controller((), p, setpoint=rec.setpoint)
@@ -170,7 +170,7 @@ def test_saturation_is_recorded():
 
 def test_trim_respects_rotor_limit():
     """With omega_max below what every Case 5 trim needs (513 rad/s), no trim exists."""
-    from hexfail_mj.trim import NoHoverTrimError, find_trim
+    from hexfail_mj.analysis.trim import NoHoverTrimError, find_trim
 
     with pytest.raises(NoHoverTrimError, match="rotor speeds <= 500"):
         find_trim((0, 2, 4), HexParams(omega_max=500.0))
@@ -201,7 +201,7 @@ def test_six_failed_motors_fly_and_fall():
 def test_ppnnpn_recovers_a_single_failure():
     """Du et al.'s PPNNPN layout keeps full control after motor 1 fails (analysis:
     "full"); MuJoCo flies it back to its point and heading."""
-    from hexfail_mj.layout import PPNNPN
+    from hexfail_mj.analysis.layout import PPNNPN
 
     rec = fly(FlightConfig(failed=(0,), layout=PPNNPN, duration_s=8.0))
     assert verdict(rec) == "recovered"

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from hexfail_mj.allocation import allocate
-from hexfail_mj.classification import PAPER_CASES
-from hexfail_mj.controllability import (
+from hexfail_mj.analysis.allocation import allocate
+from hexfail_mj.analysis.classification import PAPER_CASES
+from hexfail_mj.analysis.controllability import (
     controllability_matrix,
     controllable_initial_condition,
     controllable_subspace,
@@ -16,12 +16,12 @@ from hexfail_mj.controllability import (
     pbh_deficiency,
     uncontrollable_modes,
 )
-from hexfail_mj.dynamics import eom, omega_R
-from hexfail_mj.layout import PNPNPN
-from hexfail_mj.linear_model import input_matrix, state_matrix
-from hexfail_mj.lqr import PAPER_Q, PAPER_R, NotStabilizableError, design_lqr
-from hexfail_mj.params import HexParams
-from hexfail_mj.trim import find_trim
+from hexfail_mj.analysis.dynamics import eom, omega_R
+from hexfail_mj.analysis.layout import PNPNPN
+from hexfail_mj.analysis.linear_model import input_matrix, state_matrix
+from hexfail_mj.analysis.lqr import PAPER_Q, PAPER_R, NotStabilizableError, design_lqr
+from hexfail_mj.analysis.params import HexParams
+from hexfail_mj.analysis.trim import find_trim
 
 
 def e(i):
@@ -89,8 +89,8 @@ def test_controllability_matrix_equals_python_control_ctrb(p):
 
     import control
 
-    from hexfail_mj.allocation import NoAllocationError
-    from hexfail_mj.trim import NoHoverTrimError
+    from hexfail_mj.analysis.allocation import NoAllocationError
+    from hexfail_mj.analysis.trim import NoHoverTrimError
 
     A = state_matrix(p)
     checked = 0
@@ -164,7 +164,7 @@ def test_controllable_subspace_eq47_has_e5_not_r5(p):
 @pytest.mark.parametrize("case", [1, 5])
 def test_controllable_initial_condition(p, case):
     """Sections 5.3.2 and 5.6.2: psi0, r0 chosen so that x0 lies in R(U)."""
-    from hexfail_mj.simulate import PAPER_X0
+    from hexfail_mj.analysis.simulate import PAPER_X0
 
     A, B = state_matrix(p), Bc(p, case)
     x0 = controllable_initial_condition(PAPER_X0, A, B)
@@ -188,7 +188,7 @@ def test_lqr_gain_and_cost_identity(p):
     P = scipy.linalg.solve_continuous_are(A, B, PAPER_Q, PAPER_R)
     np.testing.assert_allclose(d.P, P, rtol=1e-8, atol=1e-10)
     np.testing.assert_allclose(d.K, np.linalg.solve(PAPER_R, B.T @ P), rtol=1e-8, atol=1e-10)
-    from hexfail_mj.simulate import PAPER_X0
+    from hexfail_mj.analysis.simulate import PAPER_X0
 
     Acl = A - B @ d.K
     W = scipy.linalg.solve_continuous_lyapunov(Acl.T, -(PAPER_Q + d.K.T @ PAPER_R @ d.K))
@@ -208,8 +208,8 @@ def test_lqr_decouples_yaw(K):
 
 def test_A18_A19_are_B_times_W(p):
     """B_Omega_r of A18-A19 (with the typos of E8 corrected) is B_FM W_k (Eq 31)."""
-    from hexfail_mj.linear_model import input_matrix_rotors
-    from hexfail_mj.transformation import linear_transformation
+    from hexfail_mj.analysis.linear_model import input_matrix_rotors
+    from hexfail_mj.analysis.transformation import linear_transformation
 
     t = find_trim((), p)
     w3 = t.omega_r**3

@@ -7,10 +7,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from hexfail_mj.dynamics import rotation_b2i
-from hexfail_mj.frames import P, mujoco_state, paper_state, quat_to_paper_rotation
-from hexfail_mj.layout import PNPNPN
-from hexfail_mj.model import load_model, model_dir, rotor_ids
+from hexfail_mj.analysis.dynamics import rotation_b2i
+from hexfail_mj.analysis.layout import PNPNPN
+from hexfail_mj.sim.frames import P, mujoco_state, paper_state, quat_to_paper_rotation
+from hexfail_mj.sim.model import load_model, model_dir, rotor_ids
 
 XML = Path(__file__).resolve().parent.parent / "models"
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from hexfail_mj.layout import PNPNPN, PPNNPN, MixerError, RotorLayout
-from hexfail_mj.params import HexParams
+from hexfail_mj.analysis.layout import PNPNPN, PPNNPN, MixerError, RotorLayout
+from hexfail_mj.analysis.params import HexParams
 
 
 def test_table1_values(p):

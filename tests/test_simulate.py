@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from hexfail_mj.classification import PAPER_CASES
-from hexfail_mj.controller import make_controller
+from hexfail_mj.analysis.classification import PAPER_CASES
+from hexfail_mj.analysis.controller import make_controller
+from hexfail_mj.analysis.simulate import PAPER_X0, simulate_linear, simulate_nonlinear
 from hexfail_mj.reproduce import main as reproduce_main
 from hexfail_mj.reproduce import run_scenario
-from hexfail_mj.simulate import PAPER_X0, simulate_linear, simulate_nonlinear
 
 
 def test_section51_initial_offset():

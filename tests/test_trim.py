@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from hexfail_mj.classification import PAPER_CASES
-from hexfail_mj.layout import PNPNPN
-from hexfail_mj.trim import NoHoverTrimError, find_trim
+from hexfail_mj.analysis.classification import PAPER_CASES
+from hexfail_mj.analysis.layout import PNPNPN
+from hexfail_mj.analysis.trim import NoHoverTrimError, find_trim
 
 
 def omega_of(p, n):

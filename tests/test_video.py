@@ -4,8 +4,8 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
-from hexfail_mj.flight import FlightConfig, fly
-from hexfail_mj.video import frame_times, render_video
+from hexfail_mj.sim.flight import FlightConfig, fly
+from hexfail_mj.viz.video import frame_times, render_video
 
 
 def read_frames(path):

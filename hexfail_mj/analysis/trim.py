@@ -203,7 +203,7 @@ def find_trim(
     Trim
         Balanced when a non-negative balanced trim exists whose linearised
         thrust/roll/pitch map W_k1 (Eq 39) keeps rank 3 (judged by
-        :func:`hexfail_mj.transformation.authority_rank`); otherwise the
+        :func:`hexfail_mj.analysis.transformation.authority_rank`); otherwise the
         yaw-released trim.
 
     Raises

@@ -97,13 +97,13 @@ def allocate(
     Parameters
     ----------
     trim : Trim
-        From :func:`hexfail_mj.trim.find_trim`.
+        From :func:`hexfail_mj.analysis.trim.find_trim`.
     p : HexParams
     layout : RotorLayout
     yaw_policy : {"release", "fight"}
         Only matters for a yaw-released trim whose W_k has rank 4 (Case 3).
     tol : float
-        Authority threshold, see :mod:`hexfail_mj.transformation`.
+        Authority threshold, see :mod:`hexfail_mj.analysis.transformation`.
 
     Raises
     ------

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .dynamics import rotation_b2i
+from ..analysis.dynamics import rotation_b2i
 
 __all__ = ["P", "paper_state", "paper_states", "mujoco_state", "quat_to_paper_rotation", "paper_rotation_to_quat"]
 

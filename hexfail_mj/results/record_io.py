@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .linear_model import STATE_NAMES
+from ..analysis.linear_model import STATE_NAMES
 
 __all__ = ["write_log", "read_npz"]
 

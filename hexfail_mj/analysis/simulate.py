@@ -4,7 +4,7 @@ r"""Simulations of the paper's equations (Section 5): linear and nonlinear.
   :math:`\Delta u_c = -K\Delta x` (Eq 35), exactly as Sections 5.2-5.6.
 * :func:`simulate_nonlinear`: the EOM A1-A12 with the nominal controls added
   and rotor speeds clipped at zero (Section 5.7, Figure 25), the controller of
-  :mod:`hexfail_mj.controller` evaluated continuously (``control_rate_hz=None``)
+  :mod:`hexfail_mj.analysis.controller` evaluated continuously (``control_rate_hz=None``)
   or held over control periods (zero-order hold, as a flight computer and the
   MuJoCo flight do).
 

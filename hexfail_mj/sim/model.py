@@ -2,7 +2,7 @@
 
 The XML (``models/hexacopter.xml``, ``models/scene.xml``) is the paper's
 vehicle and loads in any MuJoCo tool. :func:`load_model` then writes the
-:class:`~hexfail_mj.params.HexParams` into the compiled model: mass, the
+:class:`~hexfail_mj.analysis.params.HexParams` into the compiled model: mass, the
 inertia of Table 1 (whose Izz no MJCF compiler accepts, see the XML header),
 rotor positions and yaw gears of the layout, and the thrust limit; and calls
 ``mj_setConst`` so that MuJoCo's derived constants follow (without it MuJoCo
@@ -16,9 +16,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ..analysis.layout import PNPNPN, RotorLayout
+from ..analysis.params import HexParams
 from .frames import P
-from .layout import PNPNPN, RotorLayout
-from .params import HexParams
 
 __all__ = ["model_dir", "load_model", "rotor_ids", "BODY"]
 
@@ -27,8 +27,8 @@ BODY = "hexacopter"
 
 def model_dir() -> Path:
     """Folder holding the MJCF files (installed package or source tree)."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here / "models", here.parent / "models"):
+    package = Path(__file__).resolve().parent.parent
+    for candidate in (package / "models", package.parent / "models"):
         if (candidate / "hexacopter.xml").is_file():
             return candidate
     raise FileNotFoundError("hexacopter.xml not found next to the hexfail_mj package")

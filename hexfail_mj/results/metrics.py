@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from .flight import FlightRecord
+from ..sim.flight import FlightRecord
 
 __all__ = [
     "flight_metrics",

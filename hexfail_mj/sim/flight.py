@@ -1,8 +1,8 @@
 """A MuJoCo flight with motors killed mid-air, flown by the paper's controller.
 
 :func:`fly` runs one flight and returns a :class:`FlightRecord`; it never
-renders (see :mod:`hexfail_mj.video`) and computes no verdict (see
-:mod:`hexfail_mj.metrics`).
+renders (see :mod:`hexfail_mj.viz.video`) and computes no verdict (see
+:mod:`hexfail_mj.results.metrics`).
 
 Physics per step (timestep 1 ms, MuJoCo's Euler by default, RK4 on request):
 
@@ -31,12 +31,12 @@ import math
 import mujoco
 import numpy as np
 
-from .controller import make_controller, straight_line_command
+from ..analysis.controller import make_controller, straight_line_command
+from ..analysis.layout import PNPNPN, RotorLayout
+from ..analysis.lqr import design_lqr
+from ..analysis.params import HexParams
 from .frames import mujoco_state, paper_states
-from .layout import PNPNPN, RotorLayout
-from .lqr import design_lqr
 from .model import load_model, rotor_ids
-from .params import HexParams
 
 __all__ = ["FlightConfig", "FlightRecord", "fly", "FlightConfigError", "END_REASONS", "INTEGRATORS"]
 
@@ -76,7 +76,7 @@ class FlightConfig:
         their unstable trim forever, which no real flight does).
     params, layout, yaw_policy, position_frame :
         See :class:`HexParams`, :class:`RotorLayout`,
-        :func:`hexfail_mj.allocation.allocate`, :class:`Controller`.
+        :func:`hexfail_mj.analysis.allocation.allocate`, :class:`Controller`.
     timestep_s : float
         Physics timestep [s].
     integrator : {"euler", "rk4"}
@@ -231,7 +231,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     K : ndarray (4, 12), optional
         Gain; by default the healthy LQR of Section 5.1 for ``cfg.params``.
     model : MjModel, optional
-        A model from :func:`hexfail_mj.model.load_model` for ``cfg.params``
+        A model from :func:`hexfail_mj.sim.model.load_model` for ``cfg.params``
         (a fresh one is loaded otherwise; the kill modifies it).
     """
     cfg.validate()

@@ -90,7 +90,7 @@ def render_video(
     import mujoco
     import numpy as np
 
-    from .model import load_model
+    from ..sim.model import load_model
 
     path = Path(path)
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())

@@ -26,7 +26,7 @@ class HexParams:
         Principal moments of inertia about the body axes through the CM
         [kg m^2]. Table 1. Note Izz = 1.3e-2 > Ixx + Iyy = 1.0252e-2: this
         violates the triangle inequality of a rigid body, see
-        ``docs/errata.md`` (E1) and :func:`hexfail_mj.model.load_model`.
+        ``docs/errata.md`` (E1) and :func:`hexfail_mj.sim.model.load_model`.
     l : float
         Distance of every rotor from the CM [m]. Table 1.
     b : float

@@ -67,7 +67,7 @@ def plot_flight(rec, path, verdict_text: str | None = None) -> Path:
 
 def plot_eom(rec, path, title: str) -> Path:
     """States, control inputs and rotor speeds of a paper-equation simulation."""
-    from .linear_model import INPUT_NAMES, STATE_NAMES
+    from ..analysis.linear_model import INPUT_NAMES, STATE_NAMES
 
     plt = _plt()
     fig, axes = plt.subplots(2, 3, figsize=(13, 7))
