@@ -21,4 +21,12 @@
     <light pos="0 0 6" dir="0 0 -1" directional="true" castshadow="false"/>
     <geom name="floor" size="0 0 0.05" type="plane" material="groundplane"/>
   </worldbody>
+
+  <!-- Ground contact, read by the flight core: each landing leg's signed distance to the floor
+       (cutoff 0: negative when penetrating, the condition under which MuJoCo makes a contact). -->
+  <sensor>
+    <distance name="leg_front_floor" geom1="leg_front" geom2="floor"/>
+    <distance name="leg_left_floor" geom1="leg_left" geom2="floor"/>
+    <distance name="leg_right_floor" geom1="leg_right" geom2="floor"/>
+  </sensor>
 </mujoco>

@@ -22,16 +22,17 @@ controller switches to the failure's trim and allocation (Section 4).
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import gc
-import itertools
 import math
 
 import mujoco
 import numpy as np
 
-from ..analysis.controller import make_controller, straight_line_command
+from ..analysis.controller import Controller, make_controller
+from ..core.loops import fly_loop
+from ..core.paper_controller import paper_tables
+from ..core.plant import plant_constants
+from ..core.step import KILL, SWITCH, new_runs
 from ..analysis.layout import PNPNPN, RotorLayout
 from ..analysis.lqr import design_lqr
 from ..analysis.params import HexParams
@@ -185,45 +186,42 @@ class FlightRecord:
         }
 
 
-@contextlib.contextmanager
-def _gc_paused():
-    """Pause Python's cyclic garbage collector (reference counting goes on)."""
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            gc.enable()
-
-
-def _stack(rows: list, width: int) -> np.ndarray:
-    """Rows of floats (lists or tuples) as an (N, width) array, without numpy's nested-list discovery."""
-    return np.fromiter(itertools.chain.from_iterable(rows), float, count=len(rows) * width).reshape(-1, width)
-
-
 def hover_setpoint(cfg: FlightConfig) -> np.ndarray:
     """The hover the flight holds: (x, y, z) NED [m] and heading psi [rad]."""
     return np.array([0.0, 0.0, -cfg.altitude_m, 0.0])
 
 
-def _controllers(cfg: FlightConfig, K: np.ndarray):
-    """The flight's controller set-up: healthy and failure controllers and their straight-line laws.
-
-    Returns ``(healthy, failure, healthy_law, failure_law)``; without a
-    failure, the failure entries are the healthy ones.
-    """
+def _controllers(cfg: FlightConfig, K: np.ndarray) -> tuple[Controller, Controller]:
+    """The flight's healthy and failure controllers (the healthy one twice without a failure)."""
     p, layout, setpoint = cfg.params, cfg.layout, hover_setpoint(cfg)
     healthy = make_controller((), p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame)
-    healthy_law = straight_line_command(healthy, p.b)
     if not cfg.failed:
-        return healthy, healthy, healthy_law, healthy_law
+        return healthy, healthy
     failed = make_controller(cfg.failed, p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame, best_effort=True)
-    return healthy, failed, healthy_law, straight_line_command(failed, p.b)
+    return healthy, failed
+
+
+def failure_events(failed, kill_step: int, switch_step: int, config: int = 1) -> list[tuple[int, int, int, int]]:
+    """The core's events of a failure: each motor dies at kill_step, the controller switches at switch_step."""
+    if not failed:
+        return []
+    return [(kill_step, KILL, int(i), 0) for i in failed] + [(switch_step, SWITCH, 0, config)]
+
+
+def contact_sensors(model: mujoco.MjModel) -> np.ndarray:
+    """sensordata indices of the legs' distance-to-floor sensors (scene.xml)."""
+    ids = [i for i in range(model.nsensor) if model.sensor_type[i] == mujoco.mjtSensor.mjSENS_GEOMDIST]
+    if not ids:
+        raise ValueError("the model has no leg-to-floor distance sensors (load scene.xml)")
+    return np.array([model.sensor_adr[i] for i in ids], dtype=np.int64)
 
 
 def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | None = None) -> FlightRecord:
     """Fly one configuration in MuJoCo and return its record.
+
+    Set-up (model, controllers as arrays, failure events as data), the loop
+    (:func:`hexfail_mj.core.loops.fly_loop`, compiled, around libmujoco's
+    step), the record.
 
     Parameters
     ----------
@@ -237,8 +235,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     cfg.validate()
     p, layout = cfg.params, cfg.layout
     n = layout.n_rotors
-    if K is None:
-        K = design_lqr(p=p).K
+    K = design_lqr(p=p).K if K is None else K
     model = model if model is not None else load_model(p, layout)
     model.opt.timestep = cfg.timestep_s
     model.opt.integrator = INTEGRATORS[cfg.integrator]
@@ -248,203 +245,48 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     x_start = np.asarray(cfg.x0, dtype=float).copy()
     x_start[2] += setpoint[2]
     data.qpos[:7], data.qvel[:6] = mujoco_state(x_start)
-    healthy, failure, command, failure_command = _controllers(cfg, K)
 
-    acts = rotor_ids(model, n)
-    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hexacopter")
-    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    healthy, failure = _controllers(cfg, K)
     dt = cfg.timestep_s
-    n_steps = int(round(cfg.duration_s / dt))
     every = int(round(1.0 / (cfg.control_rate_hz * dt)))
-    period = every * dt
-    kill_step = int(round(cfg.at_s / dt)) if cfg.failed else -1
-    switch_step = int(round((cfg.at_s + cfg.detect_delay_s) / dt)) if cfg.failed else -1
+    n_steps = int(round(cfg.duration_s / dt))
+    kill_step = int(round(cfg.at_s / dt))
+    switch_step = int(round((cfg.at_s + cfg.detect_delay_s) / dt))
+    pl = plant_constants(p, layout, dt, every)
+    runs = new_runs(
+        [failure_events(cfg.failed, kill_step, switch_step)], healthy.omega_r_bar**2, pl.spin, cfg.disturbance_torque_nm
+    )
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hexacopter")
+    S = n_steps // every + 2
+    rec = {"q": np.empty((S, 7)), "v": np.empty((S, 6)), "wr": np.empty((S, n)), "cmd": np.empty((S, n))}
+    rec.update(omega=np.empty((S, n)), sat=np.empty(S, dtype=np.bool_))
+    j, reason, steps = fly_loop(
+        model._address, data._address, cfg.integrator == "euler", n_steps,
+        paper_tables([healthy, failure]), pl, runs,
+        data.qpos, data.qvel, data.ctrl, data.xfrc_applied[body], model.actuator_ctrlrange, rotor_ids(model, n),
+        data.sensordata, contact_sensors(model),
+        rec["q"], rec["v"], rec["wr"], rec["cmd"], rec["omega"], rec["sat"],
+    )  # fmt: skip
 
-    # The loop records the raw state and the unclipped command Omega_r; the
-    # paper state, rotor speeds and saturation are derived after it.
-    lag = math.exp(-dt / p.motor_tau_s) if p.motor_tau_s > 0 else None
-    events: list[tuple[float, str, str]] = []
-
-    b, Jr, KT, KD = p.b, p.J_r, p.K_T, p.K_D
-    rotor_physics = Jr > 0.0 or lag is not None  # rotor speeds matter beyond thrust
-    dist_x, dist_y, dist_z = cfg.disturbance_torque_nm  # FRD
-    disturbed = any(cfg.disturbance_torque_nm)
-    spin_axis = layout.spin_axis_sign()
-    alive = np.ones(n)
-    qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
-    xfrc = data.xfrc_applied[body]
-    wr_max = healthy.omega_r_max
-    omega_lim = wr_max * wr_max
-    omega = healthy.omega_r_bar**2  # plant rotor speeds (used with J_r or lag)
-    omega_cmd = omega.copy()
-    r22 = 1.0
-    wR_prev = float(spin_axis @ omega)
-    wR_dot = 0.0
-    end_reason = "duration"
-    sx, sy, sz, spsi = setpoint.tolist()
-    heading = healthy.position_frame == "heading"
-    atan2, asin, cos, sin, sqrt, pi = math.atan2, math.asin, math.cos, math.sin, math.sqrt, math.pi
-    two_pi = 2 * pi
-    array, step = np.array, mujoco.mj_step
-
-    minimum = np.minimum
-    uclip = np._core.umath.clip if hasattr(np, "_core") else np.clip  # the ufunc, not np.clip's wrapper
-    q_list, v_list, wr_list, plant_list = [], [], [], []
-    # Euler: mj_step1 makes xmat current before the controller runs, mj_step2
-    # integrates (= mj_step). RK4 needs mj_step whole: R from the quaternion.
-    split = cfg.integrator == "euler"
-    step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-    xmat = data.xmat[body]
-    if split:
-        mujoco.mj_forward(model, data)
-    # segments between events, so that the inner loop tests nothing per step
-    bounds = sorted({0, n_steps + 1} | ({kill_step, switch_step} if cfg.failed else set()))
-    k = 0
-    # the loop allocates only acyclic objects (floats, lists of floats); the cyclic
-    # collector would rescan the growing record lists every ~700 allocations
-    with _gc_paused():
-        for k0, k1 in zip(bounds[:-1], bounds[1:], strict=True):
-            if k0 == kill_step:
-                for i in cfg.failed:
-                    model.actuator_ctrlrange[acts[i]] = (0.0, 0.0)
-                alive[list(cfg.failed)] = 0.0
-                omega = omega * alive
-                wR_prev = float(spin_axis @ omega)  # a dead motor's spin-down does not yaw the body
-                events.append((k0 * dt, "kill", ",".join(str(i + 1) for i in cfg.failed)))
-            if k0 == switch_step:
-                command = failure_command
-                events.append((k0 * dt, "switch", f"{failure.trim.yaw} trim, {failure.allocation.kind}"))
-            for k in range(k0, k1):
-                qp = qpos.tolist()
-                qv = qvel.tolist()
-                vx, vy, vz = qv[0], qv[1], qv[2]
-                if split:
-                    r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat.tolist()
-                else:
-                    w, qx, qy, qz = qp[3], qp[4], qp[5], qp[6]
-                    xx, yy, zz2 = qx * qx, qy * qy, qz * qz
-                    r00, r11, r22 = 1 - 2 * (yy + zz2), 1 - 2 * (xx + zz2), 1 - 2 * (xx + yy)
-                    r01, r10 = 2 * (qx * qy - w * qz), 2 * (qx * qy + w * qz)
-                    r02, r20 = 2 * (qx * qz + w * qy), 2 * (qx * qz - w * qy)
-                    r12, r21 = 2 * (qy * qz - w * qx), 2 * (qy * qz + w * qx)
-                if every == 1 or k % every == 0:
-                    # --- paper state (frames.paper_states, inlined for one state) ---
-                    theta = asin(r20) if -1.0 < r20 < 1.0 else (pi / 2 if r20 > 0 else -pi / 2)
-                    psi = atan2(-r10, r00)
-                    ex, ey, ez = qp[0] - sx, -qp[1] - sy, -qp[2] - sz
-                    if heading:
-                        c, s = cos(psi), sin(psi)
-                        ex, ey = c * ex + s * ey, c * ey - s * ex
-                    # --- the paper's controller, Figure 4: Omega_r = trim + R_a M (-K dx),
-                    # thrust b clip(Omega_r)^4 written to ctrl (straight_line_command) ---
-                    wr = command(
-                        ctrl,
-                        ex,
-                        ey,
-                        ez,
-                        atan2(r21, r22),
-                        theta,
-                        (psi - spsi + pi) % two_pi - pi,
-                        r00 * vx + r10 * vy + r20 * vz,
-                        -(r01 * vx + r11 * vy + r21 * vz),
-                        -(r02 * vx + r12 * vy + r22 * vz),
-                        qv[3],
-                        -qv[4],
-                        -qv[5],
-                    )
-                    q_list.append(qp)
-                    v_list.append(qv)
-                    wr_list.append(wr)
-                    if rotor_physics:
-                        om = uclip(array(wr), 0.0, wr_max)
-                    if lag is None:
-                        if rotor_physics:
-                            omega = om * om * alive
-                            wR = float(spin_axis @ omega)
-                            wR_dot = (wR - wR_prev) / period  # Eq 16: speed steps spread over one period
-                            wR_prev = wR
-                    else:
-                        omega_cmd = om * om
-                        plant_list.append(omega)
-                if k == n_steps:
-                    break
-                if lag is not None:
-                    # first-order motors, exact over one step, within the speed limit
-                    target = minimum(omega_cmd, omega_lim) * alive
-                    wR_dot = float(spin_axis @ ((target - omega) * alive)) / p.motor_tau_s
-                    omega = target + (omega - target) * lag
-                    ctrl[:] = b * omega * omega
-                # --- Eq 8-9 in world coordinates: -(K_T + K_D V) v + K_T (v . z_b) z_b ---
-                V = sqrt(vx * vx + vy * vy + vz * vz)
-                kv = -(KT + KD * V)
-                vz_b = KT * (vx * r02 + vy * r12 + vz * r22)
-                xfrc[0] = kv * vx + vz_b * r02
-                xfrc[1] = kv * vy + vz_b * r12
-                xfrc[2] = kv * vz + vz_b * r22
-                if rotor_physics or disturbed:
-                    # Eq 15-16 (and the disturbance) in the paper's body frame (FRD),
-                    # then FLU (P) and world (R_mj)
-                    wR_now = float(spin_axis @ omega) if rotor_physics else 0.0
-                    pr, qr = qv[3], -qv[4]
-                    tx = -Jr * qr * wR_now + dist_x
-                    ty_ = -(Jr * pr * wR_now + dist_y)
-                    tz_ = Jr * wR_dot - dist_z
-                    xfrc[3] = r00 * tx + r01 * ty_ + r02 * tz_
-                    xfrc[4] = r10 * tx + r11 * ty_ + r12 * tz_
-                    xfrc[5] = r20 * tx + r21 * ty_ + r22 * tz_
-                if split:
-                    step2(model, data)
-                    step1(model, data)
-                else:
-                    step(model, data)
-                # --- end of flight: ground contact or loss of attitude ---
-                if data.ncon:
-                    con = data.contact
-                    if np.any((con.geom1 == floor) | (con.geom2 == floor)):
-                        end_reason = "ground_contact"
-                # body z below the horizon (tilt beyond 90 degrees), on the new state
-                if (xmat[8] if split else 1.0 - 2.0 * (qpos[4] * qpos[4] + qpos[5] * qpos[5])) < 0.0:
-                    end_reason = "attitude_lost"
-                if end_reason != "duration":
-                    events.append(((k + 1) * dt, end_reason, ""))
-                    break
-            if end_reason != "duration" or k == n_steps:
-                break
-
-    j = len(q_list)
-    q_rec = _stack(q_list, len(qpos))[:, :7]
-    v_rec = _stack(v_list, len(qvel))[:, :6]
-    wr_rec = _stack(wr_list, n)
-    plant_rec = np.array(plant_list).reshape(-1, n) if lag is not None else None
-    if end_reason != "duration":
-        # one last sample at the moment the flight ended
-        q_rec = np.vstack([q_rec, qpos[:7]])
-        v_rec = np.vstack([v_rec, qvel[:6]])
-        wr_rec = np.vstack([wr_rec, wr_rec[-1]])
-        if plant_rec is not None:
-            plant_rec = np.vstack([plant_rec, omega])
-        j += 1
-    t_s = np.arange(j) * period
-    if end_reason != "duration":
+    end_reason = END_REASONS[reason]
+    t_s = np.arange(j) * (every * dt)
+    if reason:
         t_s[-1] = data.time
-    wr_rec = wr_rec[:j]
-    saturated = np.any((wr_rec < 0.0) | (wr_rec > wr_max), axis=1)
-    omega_cmd_rec = np.clip(wr_rec, 0.0, wr_max) ** 2
-    if plant_rec is None:
-        dead = np.zeros((j, n), dtype=bool)
-        if cfg.failed:
-            dead[np.ix_(np.arange(j) * every >= kill_step, list(cfg.failed))] = True
-        omega_rec = np.where(dead, 0.0, omega_cmd_rec)
-    else:
-        omega_rec = plant_rec
+    events = []
+    if cfg.failed and kill_step <= steps:
+        events.append((kill_step * dt, "kill", ",".join(str(i + 1) for i in cfg.failed)))
+    if cfg.failed and switch_step <= steps:
+        events.append((switch_step * dt, "switch", f"{failure.trim.yaw} trim, {failure.allocation.kind}"))
+    if reason:
+        events.append((steps * dt, end_reason, ""))
     return FlightRecord(
         config=cfg,
         t_s=t_s,
-        x=paper_states(q_rec, v_rec),
-        qpos=q_rec,
-        omega_cmd=omega_cmd_rec,
-        omega=omega_rec,
-        saturated=saturated,
+        x=paper_states(rec["q"][:j], rec["v"][:j]),
+        qpos=rec["q"][:j].copy(),
+        omega_cmd=rec["cmd"][:j].copy(),
+        omega=rec["omega"][:j].copy(),
+        saturated=rec["sat"][:j].copy(),
         events=tuple(events),
         end_reason=end_reason,
         setpoint=setpoint,

@@ -1,0 +1,119 @@
+r"""The paper's controller (Figure 4) as arrays and one compiled function.
+
+.. math::
+
+    \Delta u_c = -K \Delta x, \qquad
+    \Omega_r = \bar\Omega_r + R_a M \Delta u_c, \qquad
+    0 \le \Omega_r \le \sqrt{\Omega_{max}}, \qquad \Omega = \Omega_r^2,
+
+with the healthy LQR gain K (Section 5.1, never redesigned) and, per failure
+configuration c, the trim :math:`\bar\Omega_r` (Eq 24-29) and the allocation
+:math:`R_a M` (Eq 36-41). A configuration is a row of :class:`PaperTables`;
+a flight switches rows when its controller learns of a failure.
+
+The state error is :math:`\Delta x = x - \bar x` with the position error in
+the heading frame (LVLH rotated by psi; the paper's at psi = 0) or in LVLH,
+and psi wrapped to (-pi, pi] (see :class:`hexfail_mj.analysis.controller.Controller`,
+the readable numpy reference that tests hold this equal to).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+__all__ = ["PaperTables", "paper_tables", "paper_command", "rotor_command"]
+
+
+class PaperTables(NamedTuple):
+    """The paper's controller for C configurations (n rotors).
+
+    minus_K : (4, 12)   -K, the healthy LQR gain negated.
+    RaM : (C, n, 4)     R_a M per configuration [rad^(1/2)/s per N or N m].
+    omega_r_bar : (C, n)  trims in Omega_r = sqrt(Omega) [rad^(1/2)/s^(1/2)].
+    omega_r_max : float  sqrt(omega_max).
+    setpoint : (4,)     hover position NED [m] and heading [rad].
+    heading : bool      position error in the heading frame (else LVLH).
+    """
+
+    minus_K: np.ndarray
+    RaM: np.ndarray
+    omega_r_bar: np.ndarray
+    omega_r_max: float
+    setpoint: np.ndarray
+    heading: bool
+
+
+def paper_tables(controllers) -> PaperTables:
+    """Tables of a sequence of :class:`~hexfail_mj.analysis.controller.Controller` sharing K and setpoint."""
+    c0 = controllers[0]
+    return PaperTables(
+        minus_K=np.ascontiguousarray(-np.asarray(c0.K, dtype=float)),
+        RaM=np.ascontiguousarray(np.stack([c.RaM for c in controllers]).astype(float)),
+        omega_r_bar=np.ascontiguousarray(np.stack([c.omega_r_bar for c in controllers]).astype(float)),
+        omega_r_max=float(c0.omega_r_max),
+        setpoint=np.asarray(c0.setpoint, dtype=float).copy(),
+        heading=c0.position_frame == "heading",
+    )
+
+
+@njit(cache=True, nogil=True)
+def paper_command(tab, c, x, wr):
+    """Fill wr (n,) with the unclipped Omega_r of configuration c for the paper state x.
+
+    Returns True when a command lies outside [0, sqrt(omega_max)] (it will be clipped).
+    """
+    sp = tab.setpoint
+    ex, ey, ez = x[0] - sp[0], x[1] - sp[1], x[2] - sp[2]
+    if tab.heading:
+        cs, sn = math.cos(x[5]), math.sin(x[5])
+        ex, ey = cs * ex + sn * ey, cs * ey - sn * ex
+    dpsi = (x[5] - sp[3] + math.pi) % (2.0 * math.pi) - math.pi
+    mk = tab.minus_K
+    u0 = u1 = u2 = u3 = 0.0
+    for j in range(12):
+        if j == 0:
+            e = ex
+        elif j == 1:
+            e = ey
+        elif j == 2:
+            e = ez
+        elif j == 5:
+            e = dpsi
+        else:
+            e = x[j]
+        u0 += mk[0, j] * e
+        u1 += mk[1, j] * e
+        u2 += mk[2, j] * e
+        u3 += mk[3, j] * e
+    A = tab.RaM[c]
+    wbar = tab.omega_r_bar[c]
+    wmax = tab.omega_r_max
+    saturated = False
+    for i in range(wr.shape[0]):
+        w = wbar[i] + A[i, 0] * u0 + A[i, 1] * u1 + A[i, 2] * u2 + A[i, 3] * u3
+        wr[i] = w
+        if w < 0.0 or w > wmax:
+            saturated = True
+    return saturated
+
+
+@njit(cache=True, nogil=True)
+def clipped_speeds(wr, wmax, omega):
+    """omega = clip(wr, 0, wmax)^2: rotor speed commands [rad/s] from Omega_r."""
+    for i in range(wr.shape[0]):
+        w = wr[i]
+        w = w if 0.0 < w < wmax else (0.0 if w <= 0.0 else wmax)
+        omega[i] = w * w
+
+
+def rotor_command(tab: PaperTables, c: int, x) -> np.ndarray:
+    """Rotor speed commands Omega [rad/s] of configuration c for the paper state x (from Python)."""
+    n = tab.omega_r_bar.shape[1]
+    wr, omega = np.empty(n), np.empty(n)
+    paper_command(tab, c, np.asarray(x, dtype=float), wr)
+    clipped_speeds(wr, tab.omega_r_max, omega)
+    return omega

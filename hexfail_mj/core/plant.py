@@ -1,0 +1,121 @@
+r"""The physics MuJoCo does not model, compiled: rotors, drag, gyroscopic torques.
+
+MuJoCo integrates the rigid body, the rotor thrusts (actuators, ``ctrl`` =
+:math:`b \Omega_i^2` [N], reaction torques through the actuator gear) and the
+floor. This module adds, per physics step,
+
+* first-order motors, exact over one step:
+  :math:`\Omega \leftarrow \Omega_c + (\Omega - \Omega_c) e^{-\Delta t/\tau}`
+  (or :math:`\Omega = \Omega_c` at once when :math:`\tau = 0`, the paper);
+* rotor drag and air resistance (Eq 8-9), in world coordinates:
+  :math:`-(K_T + K_D |V|) v + K_T (v \cdot z_b) z_b`;
+* the gyroscopic torque (Eq 15) :math:`J_r \Omega_R (-q, p, 0)` and the yaw
+  counter torque (Eq 16) :math:`(0, 0, -J_r \dot\Omega_R)`, with
+  :math:`\Omega_R = \sum_i (-s_i) \Omega_i` over the rotors' produced speeds;
+* a constant body torque (FRD) standing for unmodelled asymmetry.
+
+The forces and torques go to ``xfrc_applied`` of the body (world frame,
+MuJoCo's FLU axes). See :class:`hexfail_mj.analysis.params.HexParams` for the
+coefficients.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+__all__ = ["Plant", "plant_constants", "motors", "body_wrench"]
+
+
+class Plant(NamedTuple):
+    """Constants of the plant terms (SI units).
+
+    b : thrust factor [N s^2/rad^2]; J_r : rotor inertia [kg m^2];
+    K_T, K_D : Eq 8-9 coefficients; tau_s : motor time constant [s];
+    lag : exp(-dt / tau) (0 when tau = 0); omega_max : rotor speed limit [rad/s];
+    spin : (n,) -s_i, the rotors' spin axis signs along k (Eq 15);
+    dt : physics step [s]; every : physics steps per control step;
+    period : control period [s].
+    """
+
+    b: float
+    J_r: float
+    K_T: float
+    K_D: float
+    tau_s: float
+    lag: float
+    omega_max: float
+    spin: np.ndarray
+    dt: float
+    every: int
+    period: float
+
+
+def plant_constants(p, layout, dt: float, every: int) -> Plant:
+    """Plant constants for parameters ``p`` (HexParams), a RotorLayout, a step and control decimation."""
+    tau = float(p.motor_tau_s)
+    return Plant(
+        b=float(p.b),
+        J_r=float(p.J_r),
+        K_T=float(p.K_T),
+        K_D=float(p.K_D),
+        tau_s=tau,
+        lag=math.exp(-dt / tau) if tau > 0 else 0.0,
+        omega_max=float(p.omega_max) if math.isfinite(p.omega_max) else 1e300,
+        spin=np.asarray(layout.spin_axis_sign(), dtype=float).copy(),
+        dt=float(dt),
+        every=int(every),
+        period=float(dt * every),
+    )
+
+
+@njit(cache=True, nogil=True)
+def spin_sum(spin, omega):
+    """Omega_R = sum_i (-s_i) Omega_i (Eq 15, 23)."""
+    s = 0.0
+    for i in range(omega.shape[0]):
+        s += spin[i] * omega[i]
+    return s
+
+
+@njit(cache=True, nogil=True)
+def motors(pl, omega_cmd, alive, omega):
+    """Advance the produced rotor speeds ``omega`` one physics step toward the command.
+
+    Returns dOmega_R/dt over the step (for Eq 16). Only for tau > 0; with
+    instantaneous motors the control step sets omega itself.
+    """
+    d = 0.0
+    for i in range(omega.shape[0]):
+        target = min(omega_cmd[i], pl.omega_max) * alive[i]
+        d += pl.spin[i] * ((target - omega[i]) * alive[i])
+        omega[i] = target + (omega[i] - target) * pl.lag
+    return d / pl.tau_s
+
+
+@njit(cache=True, nogil=True)
+def body_wrench(pl, R, qvel, omega, wR_dot, dist_frd, xfrc):
+    """Eq 8-9 forces and Eq 15-16 (+ disturbance) torques on the body, world frame, into xfrc (6,).
+
+    R : MuJoCo body rotation (FLU to z-up world); qvel : free-joint velocity
+    (world linear, body angular FLU); omega : produced rotor speeds [rad/s].
+    """
+    vx, vy, vz = qvel[0], qvel[1], qvel[2]
+    V = math.sqrt(vx * vx + vy * vy + vz * vz)
+    kv = -(pl.K_T + pl.K_D * V)
+    vz_b = pl.K_T * (vx * R[0, 2] + vy * R[1, 2] + vz * R[2, 2])
+    xfrc[0] = kv * vx + vz_b * R[0, 2]
+    xfrc[1] = kv * vy + vz_b * R[1, 2]
+    xfrc[2] = kv * vz + vz_b * R[2, 2]
+    wR = spin_sum(pl.spin, omega)
+    p_frd, q_frd = qvel[3], -qvel[4]
+    # FRD torques, then FLU (P = diag(1, -1, -1)), then world (R)
+    tx = -pl.J_r * q_frd * wR + dist_frd[0]
+    ty = -(pl.J_r * p_frd * wR + dist_frd[1])
+    tz = pl.J_r * wR_dot - dist_frd[2]
+    xfrc[3] = R[0, 0] * tx + R[0, 1] * ty + R[0, 2] * tz
+    xfrc[4] = R[1, 0] * tx + R[1, 1] * ty + R[1, 2] * tz
+    xfrc[5] = R[2, 0] * tx + R[2, 1] * ty + R[2, 2] * tz
