@@ -19,7 +19,6 @@ runs had already ended.
 from __future__ import annotations
 
 import dataclasses
-import gc
 import json
 import math
 import os
@@ -30,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .cli import ArgumentParser, UsageError, format_set, parse_rotor_set, run
+from .sim.batch import BatchResult, Scenario, run_batch
 
 __all__ = [
     "CampaignConfig",
@@ -37,7 +37,7 @@ __all__ = [
     "BatchResult",
     "draw_scenarios",
     "run_batch",
-    "RunningMetrics",
+    "BatchResult",
     "summarize",
     "main",
 ]
@@ -47,18 +47,6 @@ PROG = "python -m hexfail_mj.campaign"
 #: One standard deviation of the random initial offset per state, times
 #: --offset-scale: the magnitude of Section 5.1's offset (0.02 where it is 0).
 OFFSET_SIGMA = np.array([0.02, 0.02, 0.1, 0.05, 0.05, 0.1, 0.01, 0.01, 0.1, 0.02, 0.02, 0.02])
-
-
-@dataclasses.dataclass(frozen=True)
-class Scenario:
-    """One run: failure set (0-based), kill time, initial offset, plant scaling."""
-
-    failed: tuple[int, ...]
-    at_s: float
-    x0: tuple[float, ...]
-    mass_scale: float = 1.0
-    inertia_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    torque_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,293 +80,6 @@ def draw_scenarios(cfg: CampaignConfig, timestep_s: float = 0.001) -> list[Scena
             torque = tuple(float(v) for v in cfg.torque_spread_nm * rng.standard_normal(3))
             out.append(Scenario(tuple(failed), float(at), tuple(float(v) for v in x0), float(m), inertia, torque))
     return out
-
-
-class RunningMetrics:
-    """The reductions of :func:`hexfail_mj.results.metrics.flight_metrics`, over many runs at once.
-
-    Monotone stand-ins are kept per control sample (squared position error;
-    cos(tilt) = cos(phi) cos(theta), which is R_33 of the attitude) and turned
-    into metres and degrees once, at the end. Per-step arrays are laid out
-    run-last (quantity, run), as the campaign loop computes them.
-    """
-
-    def __init__(self, n: int, n_rotors: int, setpoint: np.ndarray, period_s: float):
-        self.setpoint = setpoint
-        self.period_s = period_s
-        self.max_err2 = np.zeros(n)
-        self.min_cos_tilt = np.ones(n)
-        self.peak = np.zeros((n_rotors, n))
-        self.sat = np.zeros(n)
-        self.last_x = np.zeros((n, 12))
-
-    def update(self, err2, cos_tilt, omega, saturated, mask) -> None:
-        """One control sample of every run; only the runs in ``mask`` count.
-
-        err2, cos_tilt, saturated, mask : (n,); omega : (n_rotors, n) produced rotor speeds.
-        """
-        np.maximum(self.max_err2, err2, out=self.max_err2, where=mask)
-        np.minimum(self.min_cos_tilt, cos_tilt, out=self.min_cos_tilt, where=mask)
-        np.maximum(self.peak, omega, out=self.peak, where=mask)
-        np.add(self.sat, saturated, out=self.sat, where=mask)
-
-    def update_runs(self, idx, x, omega, saturated) -> None:
-        """One sample of the runs ``idx`` given as paper states x (m, 12), omega (n_rotors, m)."""
-        d = x[:, 0:3] - self.setpoint[0:3]
-        self.max_err2[idx] = np.maximum(self.max_err2[idx], np.einsum("ij,ij->i", d, d))
-        self.min_cos_tilt[idx] = np.minimum(self.min_cos_tilt[idx], np.cos(x[:, 3]) * np.cos(x[:, 4]))
-        self.peak[:, idx] = np.maximum(self.peak[:, idx], omega)
-        self.sat[idx] += saturated
-        self.last_x[idx] = x
-
-    def metrics(self, i: int) -> dict[str, float]:
-        from .results.metrics import heading_error, metrics_dict, position_error, speed
-
-        x = self.last_x[i]
-        return metrics_dict(
-            np.sqrt(self.max_err2[i]),
-            position_error(x, self.setpoint),
-            np.degrees(np.arccos(np.clip(self.min_cos_tilt[i], -1.0, 1.0))),
-            x[11],
-            heading_error(x, self.setpoint),
-            self.peak[:, i].max(),
-            self.sat[i] * self.period_s,
-            speed(x),
-        )
-
-
-#: numpy's clip ufunc, without np.clip's Python wrapper (it costs as much as the work)
-_clip = np._core.umath.clip if hasattr(np, "_core") else np.clip
-
-
-def _paper_states_from_xmat(qpos, qvel, R, out=None):
-    """Vectorised paper state from qpos (N, 7), qvel (N, 6) and a current xmat (N, 9).
-
-    The same arithmetic as frames.paper_states, from MuJoCo's rotation matrix;
-    ``out`` (N, 12) is filled in place when given.
-    """
-    X = np.empty((qpos.shape[0], 12)) if out is None else out
-    Rm = R.reshape(-1, 3, 3)
-    np.negative(qpos[:, 0:3], out=X[:, 0:3])
-    X[:, 0] = qpos[:, 0]
-    np.arctan2(R[:, 7], R[:, 8], out=X[:, 3])
-    np.arcsin(_clip(R[:, 6], -1.0, 1.0), out=X[:, 4])
-    np.arctan2(-R[:, 3], R[:, 0], out=X[:, 5])
-    np.einsum("nji,nj->ni", Rm, qvel[:, 0:3], out=X[:, 6:9])  # R^T v: body FLU velocity
-    X[:, 7:9] *= -1.0
-    np.negative(qvel[:, 3:6], out=X[:, 9:12])
-    X[:, 9] = qvel[:, 3]
-    return X
-
-
-@dataclasses.dataclass
-class BatchResult:
-    """metrics and end reason per run; ``done``: runs that ended (crashed or ran
-    their full duration); ``interrupted``: Ctrl-C stopped the batch."""
-
-    metrics: list
-    reasons: list
-    wall_s: float
-    done: np.ndarray
-    interrupted: bool
-
-
-def run_batch(
-    scenarios, duration_s=10.0, threads=0, p=None, progress=None, altitude_m=2.0, detect_delay_s=0.0
-) -> BatchResult:
-    """Fly all scenarios together in one ``mujoco.batch.Batch`` on ``threads`` threads (0: all cores).
-
-    The controller is the paper's (healthy LQR gain, re-trim and allocation
-    per failure set, heading-frame position error), vectorised over the runs
-    and evaluated between Batch steps; the physics is that of
-    :func:`hexfail_mj.sim.flight.fly` with Euler at 1 ms and control at 1 kHz.
-    ``progress(fraction)`` is called now and then.
-    """
-    return _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_delay_s)
-
-
-def _fly_group(scenarios, duration_s, threads, p, progress, altitude_m, detect_delay_s) -> BatchResult:
-    """One Batch of scenarios, stepped with the vectorised controller (see run_batch)."""
-    import mujoco
-    from mujoco.batch import Batch
-
-    from .analysis.controller import make_controller
-    from .analysis.lqr import design_lqr
-    from .analysis.params import HexParams
-    from .sim.frames import mujoco_state
-    from .sim.model import load_model, rotor_ids
-
-    p = p or HexParams()
-    N = len(scenarios)
-    K = design_lqr(p=p).K
-    model = load_model(p)
-    model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    dt = model.opt.timestep
-    setpoint = np.array([0.0, 0.0, -altitude_m, 0.0])
-    healthy = make_controller((), p, K=K, setpoint=setpoint)
-    per_set = {}
-    for s in scenarios:
-        if s.failed not in per_set:
-            per_set[s.failed] = (
-                make_controller(s.failed, p, K=K, setpoint=setpoint, best_effort=True) if s.failed else healthy
-            )
-
-    # Omega_r = trim + R_a M (-K dx): K is common, so u_c = -K dx is one product
-    # for all runs and only the 6 x 4 allocations R_a M differ per run.
-    # Per-step arrays are (quantity, run): contiguous rows for numpy.
-    minusK = -np.asarray(K)
-    n_rot = healthy.omega_r_bar.size
-    A_act = np.repeat(healthy.RaM[:, :, None], N, axis=2)  # (6, 4, N), the controller in use
-    A_post = np.stack([per_set[s.failed].RaM for s in scenarios], axis=2)
-    wr_bar = np.repeat(healthy.omega_r_bar[:, None], N, axis=1)  # (6, N)
-    wr_post = np.stack([per_set[s.failed].omega_r_bar for s in scenarios], axis=1)
-    wr_max = healthy.omega_r_max
-    n_steps = int(round(duration_s / dt))
-    kill = np.array([int(round(s.at_s / dt)) if s.failed else n_steps + 2 for s in scenarios])
-    count_from = np.where([bool(s.failed) for s in scenarios], kill, 0)  # metrics after the kill
-    switch = kill + int(round(detect_delay_s / dt))
-    switch_at = {}
-    for i, k in enumerate(switch):
-        switch_at.setdefault(int(k), []).append(i)
-
-    batch = Batch(model, N, nthread=threads, persistent=True)
-    body = model.body("hexacopter").id
-    acts = rotor_ids(model)
-    ctrlrange = batch.expand("actuator_ctrlrange")
-    if any(s.mass_scale != 1.0 or s.inertia_scale != (1.0, 1.0, 1.0) for s in scenarios):
-        mass, inertia = batch.expand("body_mass"), batch.expand("body_inertia")
-        mass[:, body] *= np.array([s.mass_scale for s in scenarios])
-        inertia[:, body] *= np.array([s.inertia_scale for s in scenarios])
-        batch.set_const()
-    batch.reset(keyframe=np.full(N, model.key("hover").id), stage=mujoco.mjtStage.mjSTAGE_NONE.value)
-    qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
-    for i, s in enumerate(scenarios):
-        x = np.asarray(s.x0, dtype=float).copy()
-        x[2] += setpoint[2]
-        qpos[i, :7], qvel[i, :6] = mujoco_state(x)
-    batch.forward()
-    ctrl, xfrc, xmat, ncon = batch.bind("ctrl"), batch.bind("xfrc_applied"), batch.bind("xmat"), batch.bind("ncon")
-    dead_masks = {}
-    for i, s in enumerate(scenarios):
-        dead_masks.setdefault(s.failed, []).append(i)
-    kill_at = {}
-    for i, k in enumerate(kill):
-        kill_at.setdefault(int(k), []).append(i)
-
-    tau_flu = np.array([s.torque_nm for s in scenarios]) * np.array([1.0, -1.0, -1.0])  # FRD -> FLU
-    disturbed = bool(np.any(tau_flu))
-    tau_flu_T = np.ascontiguousarray(tau_flu.T)
-    acc = RunningMetrics(N, n_rot, setpoint, dt)
-    alive = np.ones((n_rot, N))
-    done = np.zeros(N, dtype=bool)
-    counting = count_from == 0  # metrics after the kill (healthy runs: from the start), until the end
-    end_reason = np.array(["duration"] * N, dtype=object)
-    sat_prev = np.zeros(N, dtype=bool)
-    b, KT, KD = p.b, p.K_T, p.K_D
-    sx, sy, sz, spsi = setpoint
-    sp_mj = np.array([sx, -sy, -sz])[:, None]  # the setpoint in MuJoCo's z-up world
-    RT, QT, VT = np.empty((9, N)), np.empty((3, N)), np.empty((6, N))
-    DX = np.empty((12, N))
-    R3, vw, zb = RT.reshape(3, 3, N), VT[0:3], RT[2::3]  # R[j][i] = R3[j, i]; zb: body z in world
-    t0 = time.perf_counter()
-    ids = np.arange(N)
-    live = ids
-    interrupted = False
-    VEL = mujoco.mjtStage.mjSTAGE_VEL.value
-    two_pi = 2 * np.pi
-    gc_was_on = gc.isenabled()
-    gc.disable()  # the loop makes no reference cycles; the collector would only rescan
-    try:
-        for k in range(n_steps + 1):
-            if k in kill_at:
-                i = np.array(kill_at[k])
-                for j in i:
-                    failed = list(scenarios[j].failed)
-                    ctrlrange[j, acts[failed]] = 0.0
-                    alive[failed, j] = 0.0
-                counting[i] = True
-            if k in switch_at:  # the controller learns of the failure
-                i = np.array(switch_at[k])
-                A_act[:, :, i], wr_bar[:, i] = A_post[:, :, i], wr_post[:, i]
-            if live.size == 0:
-                break
-            np.copyto(RT, xmat[:, body].T)
-            np.copyto(QT, qpos[:, 0:3].T)
-            np.copyto(VT, qvel[:, 0:6].T)
-            # --- the paper's controller, vectorised (controller.Controller.rotor_speeds):
-            # Delta x with the position error in the heading frame, then Figure 4 ---
-            psi = np.arctan2(-RT[3], RT[0])
-            c, s_ = np.cos(psi), np.sin(psi)
-            ex, ey = QT[0] - sx, (-sy) - QT[1]
-            np.multiply(c, ex, out=DX[0])
-            DX[0] += s_ * ey
-            np.multiply(c, ey, out=DX[1])
-            DX[1] -= s_ * ex
-            np.subtract(-sz, QT[2], out=DX[2])
-            np.arctan2(RT[7], RT[8], out=DX[3])
-            np.arcsin(_clip(RT[6], -1.0, 1.0), out=DX[4])
-            np.subtract(psi, spsi - np.pi, out=DX[5])
-            np.remainder(DX[5], two_pi, out=DX[5])
-            DX[5] -= np.pi
-            np.einsum("jin,jn->in", R3, vw, out=DX[6:9])  # R^T v: body FLU velocity
-            DX[7:9] *= -1.0
-            DX[9] = VT[3]
-            np.negative(VT[4:6], out=DX[10:12])
-            wr = wr_bar + np.einsum("ijn,jn->in", A_act, minusK @ DX)
-            om = _clip(wr, 0.0, wr_max)
-            saturated = (om != wr).any(axis=0)  # clipped at 0 or sqrt(omega_max), as flight.fly counts it
-            om *= om
-            # --- metrics, on the runs that count ---
-            d = QT - sp_mj
-            acc.update(np.einsum("in,in->n", d, d), RT[8], om * alive, saturated, counting)
-            sat_prev = saturated
-            if k == n_steps:
-                i = live[counting[live]]
-                acc.last_x[i] = _paper_states_from_xmat(qpos[i], qvel[i], xmat[i, body])
-                done[live] = True
-                break
-            om *= om
-            om *= b
-            ctrl[:] = om.T  # runs that ended are not stepped: their ctrl does not matter
-            # --- Eq 8-9 in world coordinates, as in flight.fly ---
-            V = np.sqrt(np.einsum("in,in->n", vw, vw))
-            vz_b = DX[8] * -KT  # v . z_b: the body-z velocity (FLU), the negated paper w
-            V *= KD
-            V += KT
-            F = zb * vz_b
-            F -= vw * V
-            xfrc[:, body, 0:3] = F.T
-            if disturbed:  # constant body torque, to world
-                xfrc[:, body, 3:6] = np.einsum("ijn,jn->ni", R3, tau_flu_T)
-            batch.step(ids=None if live is ids else live, stage=VEL)
-            # --- end of flight: ground contact or loss of attitude (flight.fly's order) ---
-            ended = (ncon > 0) | (xmat[:, body, 8] < 0.0)
-            if live is not ids:
-                ended &= ~done
-            if ended.any():
-                crashed = np.flatnonzero(ended)
-                upside = xmat[crashed, body, 8] < 0.0
-                end_reason[crashed] = np.where(upside, "attitude_lost", "ground_contact")
-                done[crashed] = True
-                live = ids[~done]
-                # the final sample at the end of the flight, as flight.fly records it
-                i = crashed[(k + 1 >= count_from[crashed])]
-                if i.size:
-                    xc = _paper_states_from_xmat(qpos[i], qvel[i], xmat[i, body])
-                    omc = np.clip(wr[:, i], 0.0, wr_max) ** 2 * alive[:, i]
-                    acc.update_runs(i, xc, omc, sat_prev[i])
-                counting[crashed] = False
-            if progress is not None and k % 200 == 0:
-                progress(k / n_steps)
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        if gc_was_on:
-            gc.enable()
-    wall = time.perf_counter() - t0
-    if progress is not None and not interrupted:
-        progress(1.0)
-    return BatchResult([acc.metrics(i) for i in range(N)], list(end_reason), wall, done, interrupted)
 
 
 def summarize(scenarios, metrics, reasons, sets, p=None) -> list[dict]:

@@ -4,9 +4,9 @@ r"""The paper's failure-management controller (Sections 3, 4, 5.7.1).
 :math:`\Omega_r = \bar\Omega_r + R_a M \Delta u_c` (Figure 4), clipped to
 :math:`0 \le \Omega_r \le \sqrt{\Omega_{max}}`, and :math:`\Omega = \Omega_r^2`.
 The three matrices fold into one gain :math:`G = R_a M (-K)` (n x 12),
-computed once per failure configuration, so a control step is one 6 x 12
-product; the MuJoCo flight loop evaluates the same law as straight-line
-Python (:func:`straight_line_command`), which is about 2 us per step faster.
+computed once per failure configuration. This module is the readable numpy
+reference; every simulation flies the compiled form of the same law
+(:mod:`hexfail_mj.core.paper_controller`), which tests hold equal to it.
 
 State error. The paper linearises about hover at psi = 0, where the LVLH and
 heading frames coincide. Here the position and its setpoint error are
@@ -32,7 +32,7 @@ from .lqr import design_lqr
 from .params import HexParams
 from .trim import NoHoverTrimError, Trim, failure_mask, find_trim
 
-__all__ = ["Controller", "make_controller", "best_effort_trim", "straight_line_command", "POSITION_FRAMES"]
+__all__ = ["Controller", "make_controller", "best_effort_trim", "POSITION_FRAMES"]
 
 POSITION_FRAMES = ("heading", "lvlh")
 
@@ -144,70 +144,6 @@ def make_controller(
         setpoint=np.asarray(setpoint, dtype=float),
         position_frame=position_frame,
     )
-
-
-def straight_line_command(c: Controller, b: float, rel_tol: float = 1e-12):
-    r"""The control law of ``c`` as straight-line Python, for the flight loop.
-
-    A 6 x 12 product through numpy costs about 2.5 us per call for a
-    13-element vector (array construction and dispatch, not arithmetic);
-    the same law written out with its coefficients as literals costs under
-    1 us. The law is evaluated in its two factors, as Figure 4 draws it:
-
-    .. math:: \Delta u_c = -K \Delta x, \qquad
-              \Omega_{r} = \bar\Omega_r + R_a M \Delta u_c,
-
-    which for the paper's block-diagonal hover gain (thrust: z, w; roll: y,
-    phi, v, p; pitch: x, theta, u, q; yaw: psi, r) is 12 + 4n products
-    instead of 12n. Coefficients with magnitude at most ``rel_tol`` times
-    the largest of their matrix are dropped: for the healthy LQR these are
-    Riccati round-off (|K_ij| <= 1.4e-14, where the structure says 0), and
-    the commands change by less than 1e-13 rad^(1/2)/s.
-
-    Parameters
-    ----------
-    c : Controller
-    b : float
-        Thrust coefficient [N s^2/rad^2]: thrust = b Omega^2 = b Omega_r^4.
-    rel_tol : float
-
-    Returns
-    -------
-    command : callable ``command(ctrl, *dx) -> tuple``
-        Takes the actuator array and the 12 components of Delta x (paper
-        order, position error already in the chosen frame, psi wrapped);
-        writes ``ctrl[i] = b clip(Omega_r,i, 0, sqrt(Omega_max))^4`` and
-        returns the unclipped Omega_r (n floats). ``command.source`` holds
-        the generated code.
-    """
-    Kn = -np.asarray(c.K, dtype=float)
-    A = np.asarray(c.RaM, dtype=float)
-    n = A.shape[0]
-
-    def terms(row, names, scale):
-        return [f"{v!r} * {nm}" for v, nm in zip(row.tolist(), names, strict=True) if abs(v) > rel_tol * scale]
-
-    dx = [f"e{j}" for j in range(Kn.shape[1])]
-    lines = [f"def command(ctrl, {', '.join(dx)}):"]
-    k_scale = float(np.abs(Kn).max()) or 1.0
-    for i, row in enumerate(Kn):
-        lines.append(f"    u{i} = " + (" + ".join(terms(row, dx, k_scale)) or "0.0"))
-    a_scale = float(np.abs(A).max()) or 1.0
-    us = [f"u{i}" for i in range(Kn.shape[0])]
-    for r in range(n):
-        lines.append(f"    w{r} = " + " + ".join([repr(float(c.omega_r_bar[r]))] + terms(A[r], us, a_scale)))
-    wmax, bb = repr(float(c.omega_r_max)), repr(float(b))
-    for r in range(n):
-        lines.append(f"    o = w{r} if 0.0 < w{r} < {wmax} else (0.0 if w{r} <= 0.0 else {wmax})")
-        lines.append("    o *= o")
-        lines.append(f"    ctrl[{r}] = o * o * {bb}")
-    lines.append(f"    return ({', '.join(f'w{r}' for r in range(n))},)")
-    source = "\n".join(lines) + "\n"
-    namespace: dict = {}
-    exec(compile(source, f"<straight_line_command {c.trim.failed}>", "exec"), namespace)
-    command = namespace["command"]
-    command.source = source
-    return command
 
 
 def best_effort_trim(failed, p: HexParams, layout: RotorLayout = PNPNPN) -> Trim:

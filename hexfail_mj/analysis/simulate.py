@@ -3,10 +3,11 @@ r"""Simulations of the paper's equations (Section 5): linear and nonlinear.
 * :func:`simulate_linear`: :math:`\Delta\dot x = A\Delta x + B W_k R_a M \Delta u_c`,
   :math:`\Delta u_c = -K\Delta x` (Eq 35), exactly as Sections 5.2-5.6.
 * :func:`simulate_nonlinear`: the EOM A1-A12 with the nominal controls added
-  and rotor speeds clipped at zero (Section 5.7, Figure 25), the controller of
-  :mod:`hexfail_mj.analysis.controller` evaluated continuously (``control_rate_hz=None``)
-  or held over control periods (zero-order hold, as a flight computer and the
-  MuJoCo flight do).
+  and rotor speeds clipped at zero (Section 5.7, Figure 25), flown by the
+  compiled controller that the MuJoCo flights fly (:mod:`hexfail_mj.core.paper_controller`,
+  configured from a :class:`~hexfail_mj.analysis.controller.Controller`),
+  evaluated continuously (``control_rate_hz=None``) or held over control
+  periods (zero-order hold, as a flight computer and the MuJoCo flight do).
 
 The yaw counter torque -J_r dOmega_R/dt (Eq 16): with a continuous controller
 dOmega_R/dt follows from the chain rule through the control law (solved
@@ -23,6 +24,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
+from ..core.paper_controller import paper_tables, rotor_command
 from .controller import Controller
 from .dynamics import eom
 from .layout import PNPNPN, RotorLayout
@@ -71,8 +73,9 @@ def simulate_linear(
     return EOMRecord(t, x, du_c, du, omega, "linear")
 
 
-def _omega_and_wrench(ctrl: Controller, x, p, layout, alive):
-    omega = ctrl.rotor_speeds(x) * alive
+def _omega_and_wrench(tab, x, p, layout, alive):
+    """Rotor speeds of the compiled controller (the MuJoCo flights' own) and their wrench (Eq 19-22)."""
+    omega = rotor_command(tab, 0, x) * alive
     return omega, layout.mixer(p) @ (omega * omega)
 
 
@@ -94,6 +97,7 @@ def simulate_nonlinear(
     held; then ``t_end_s * control_rate_hz`` should be an integer.
     """
     alive = np.ones(layout.n_rotors) - np.isin(np.arange(layout.n_rotors), ctrl.trim.failed)
+    tab = paper_tables([ctrl])
     x_start = np.asarray(x0, dtype=float).copy()
     x_start[0:3] += ctrl.setpoint[0:3]
     x_start[5] += ctrl.setpoint[3]
@@ -103,21 +107,21 @@ def simulate_nonlinear(
     if control_rate_hz is None:
 
         def rhs(_t, x):
-            omega, wrench = _omega_and_wrench(ctrl, x, p, layout, alive)
+            omega, wrench = _omega_and_wrench(tab, x, p, layout, alive)
             wR = float(spin @ omega)
             f0 = eom(x, wrench, p, wR, 0.0)
             if p.J_r == 0.0:
                 return f0
             # dOmega_R/dt = c . xdot, xdot = f0 - e_r J_r dOmega_R/dt / Izz (exact in r).
             h = 1e-7
-            wR_plus = float(spin @ _omega_and_wrench(ctrl, x + h * f0, p, layout, alive)[0])
-            wR_minus = float(spin @ _omega_and_wrench(ctrl, x - h * f0, p, layout, alive)[0])
+            wR_plus = float(spin @ _omega_and_wrench(tab, x + h * f0, p, layout, alive)[0])
+            wR_minus = float(spin @ _omega_and_wrench(tab, x - h * f0, p, layout, alive)[0])
             c_f0 = (wR_plus - wR_minus) / (2 * h)
             e_r = np.zeros(12)
             e_r[11] = h
             c_r = (
-                float(spin @ _omega_and_wrench(ctrl, x + e_r, p, layout, alive)[0])
-                - float(spin @ _omega_and_wrench(ctrl, x - e_r, p, layout, alive)[0])
+                float(spin @ _omega_and_wrench(tab, x + e_r, p, layout, alive)[0])
+                - float(spin @ _omega_and_wrench(tab, x - e_r, p, layout, alive)[0])
             ) / (2 * h)
             wR_dot = c_f0 / (1.0 + c_r * p.J_r / p.Izz)
             return eom(x, wrench, p, wR, wR_dot)
@@ -131,9 +135,9 @@ def simulate_nonlinear(
         n_steps = int(round(t_end_s * control_rate_hz))
         X_list, t_list = [x_start], [0.0]
         x = x_start
-        wR_prev = float(spin @ _omega_and_wrench(ctrl, x, p, layout, alive)[0])
+        wR_prev = float(spin @ _omega_and_wrench(tab, x, p, layout, alive)[0])
         for k in range(n_steps):
-            omega, wrench = _omega_and_wrench(ctrl, x, p, layout, alive)
+            omega, wrench = _omega_and_wrench(tab, x, p, layout, alive)
             wR = float(spin @ omega)
             wR_dot = (wR - wR_prev) / period if k > 0 else 0.0
             wR_prev = wR
@@ -150,7 +154,7 @@ def simulate_nonlinear(
             t_list.append((k + 1) * period)
         t, X = np.array(t_list), np.array(X_list)
     du_c = np.array([ctrl.commanded_wrench(xk) for xk in X])
-    omega = np.array([ctrl.rotor_speeds(xk) * alive for xk in X])
+    omega = np.array([rotor_command(tab, 0, xk) * alive for xk in X])
     wrench = (omega**2) @ layout.mixer(p).T
     du = wrench - layout.mixer(p) @ ctrl.trim.omega_sq
     return EOMRecord(t, X, du_c, du, omega, "nonlinear")

@@ -9,7 +9,7 @@ state); :func:`batch_control` runs the control step of every live run of a
 
 from __future__ import annotations
 
-from numba import njit
+from .jit import kernel
 
 from .libmujoco import mj_forward, mj_step, mj_step1, mj_step2
 from .reduce import accumulate
@@ -19,7 +19,21 @@ from .step import control_step, end_reason, plant_step
 __all__ = ["fly_loop", "batch_control"]
 
 
-@njit(cache=True, nogil=True)
+@kernel
+def record(j, runs, qpos, qvel, rec_q, rec_v, rec_wr, rec_cmd, rec_omega, rec_sat):
+    """Row j of a single flight's record: MuJoCo's pose and velocity, and run 0's sample."""
+    for a in range(7):
+        rec_q[j, a] = qpos[a]
+    for a in range(6):
+        rec_v[j, a] = qvel[a]
+    for a in range(rec_wr.shape[1]):
+        rec_wr[j, a] = runs.wr[0, a]
+        rec_cmd[j, a] = runs.omega_cmd[0, a]
+        rec_omega[j, a] = runs.omega[0, a]
+    rec_sat[j] = runs.saturated[0]
+
+
+@kernel
 def fly_loop(m, d, split, n_steps, tab, pl, runs, qpos, qvel, ctrl, xfrc, ctrlrange, act, sensordata,
              contact_sensors, rec_q, rec_v, rec_wr, rec_cmd, rec_omega, rec_sat):  # fmt: skip
     """Fly run 0 for n_steps physics steps; record every control sample.
@@ -33,12 +47,7 @@ def fly_loop(m, d, split, n_steps, tab, pl, runs, qpos, qvel, ctrl, xfrc, ctrlra
     j = 0
     for k in range(n_steps + 1):
         if control_step(0, k, tab, pl, runs, qpos, qvel, ctrlrange, act):
-            rec_q[j, :] = qpos[:7]
-            rec_v[j, :] = qvel[:6]
-            rec_wr[j, :] = runs.wr[0]
-            rec_cmd[j, :] = runs.omega_cmd[0]
-            rec_omega[j, :] = runs.omega[0]
-            rec_sat[j] = runs.saturated[0]
+            record(j, runs, qpos, qvel, rec_q, rec_v, rec_wr, rec_cmd, rec_omega, rec_sat)
             j += 1
         if k == n_steps:
             break
@@ -49,18 +58,13 @@ def fly_loop(m, d, split, n_steps, tab, pl, runs, qpos, qvel, ctrl, xfrc, ctrlra
         else:
             mj_step(m, d)
         reason = end_reason(qpos, sensordata, contact_sensors)
-        if reason != 0:
-            rec_q[j, :] = qpos[:7]
-            rec_v[j, :] = qvel[:6]
-            rec_wr[j, :] = runs.wr[0]
-            rec_cmd[j, :] = runs.omega_cmd[0]
-            rec_omega[j, :] = runs.omega[0]
-            rec_sat[j] = runs.saturated[0]
+        if reason != 0:  # one last sample, at the end
+            record(j, runs, qpos, qvel, rec_q, rec_v, rec_wr, rec_cmd, rec_omega, rec_sat)
             return j + 1, reason, k + 1
     return j, 0, n_steps
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def batch_control(k, n_steps, tab, pl, runs, qpos, qvel, ctrl, xfrc, ctrlrange, act, sensordata,
                   contact_sensors, done, reason, count_from, acc):  # fmt: skip
     """Step k of every live run of a Batch, before ``Batch.step``.
@@ -84,10 +88,10 @@ def batch_control(k, n_steps, tab, pl, runs, qpos, qvel, ctrl, xfrc, ctrlrange, 
                 if k >= count_from[i]:
                     rotation(qpos[i], runs.R[i])
                     paper_state(qpos[i], qvel[i], runs.R[i], runs.x[i])
-                    accumulate(acc[i], runs.x[i], runs.omega[i], runs.saturated[i], tab.setpoint)
+                    accumulate(acc[i], runs.x[i], runs.R[i, 2, 2], runs.omega[i], runs.saturated[i], tab.setpoint)
                 continue
         if control_step(i, k, tab, pl, runs, qpos[i], qvel[i], ctrlrange[i], act) and k >= count_from[i]:
-            accumulate(acc[i], runs.x[i], runs.omega[i], runs.saturated[i], tab.setpoint)
+            accumulate(acc[i], runs.x[i], runs.R[i, 2, 2], runs.omega[i], runs.saturated[i], tab.setpoint)
         if k == n_steps:
             done[i] = True
             continue

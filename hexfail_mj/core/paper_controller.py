@@ -23,7 +23,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from .jit import kernel
 
 __all__ = ["PaperTables", "paper_tables", "paper_command", "rotor_command"]
 
@@ -60,7 +60,7 @@ def paper_tables(controllers) -> PaperTables:
     )
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def paper_command(tab, c, x, wr):
     """Fill wr (n,) with the unclipped Omega_r of configuration c for the paper state x.
 
@@ -101,7 +101,7 @@ def paper_command(tab, c, x, wr):
     return saturated
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def clipped_speeds(wr, wmax, omega):
     """omega = clip(wr, 0, wmax)^2: rotor speed commands [rad/s] from Omega_r."""
     for i in range(wr.shape[0]):

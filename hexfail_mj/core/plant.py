@@ -25,7 +25,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from .jit import kernel
 
 __all__ = ["Plant", "plant_constants", "motors", "body_wrench"]
 
@@ -72,7 +72,7 @@ def plant_constants(p, layout, dt: float, every: int) -> Plant:
     )
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def spin_sum(spin, omega):
     """Omega_R = sum_i (-s_i) Omega_i (Eq 15, 23)."""
     s = 0.0
@@ -81,7 +81,7 @@ def spin_sum(spin, omega):
     return s
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def motors(pl, omega_cmd, alive, omega):
     """Advance the produced rotor speeds ``omega`` one physics step toward the command.
 
@@ -96,7 +96,7 @@ def motors(pl, omega_cmd, alive, omega):
     return d / pl.tau_s
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def body_wrench(pl, R, qvel, omega, wR_dot, dist_frd, xfrc):
     """Eq 8-9 forces and Eq 15-16 (+ disturbance) torques on the body, world frame, into xfrc (6,).
 

@@ -9,7 +9,7 @@ both through :func:`accumulate`, so their metrics are the same arithmetic.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .jit import kernel
 
 __all__ = ["ACC_FIELDS", "new_accumulators", "accumulate", "reduce_samples"]
 
@@ -24,14 +24,15 @@ def new_accumulators(N: int) -> np.ndarray:
     return acc
 
 
-@njit(cache=True, nogil=True)
-def accumulate(acc, x, omega, saturated, setpoint):
-    """Fold one sample (paper state x, produced speeds omega, saturation flag) into acc (4,)."""
+@kernel
+def accumulate(acc, x, cos_tilt, omega, saturated, setpoint):
+    """Fold one sample into acc (4,): paper state x, cos(tilt) = R_33 = cos(phi) cos(theta),
+    produced rotor speeds omega, saturation flag."""
     e0, e1, e2 = x[0] - setpoint[0], x[1] - setpoint[1], x[2] - setpoint[2]
     err2 = e0 * e0 + e1 * e1 + e2 * e2
     if err2 > acc[0]:
         acc[0] = err2
-    c = np.cos(x[3]) * np.cos(x[4])  # cos(tilt) = R_33 of the attitude
+    c = cos_tilt
     if c < acc[1]:
         acc[1] = c
     for j in range(omega.shape[0]):
@@ -41,8 +42,8 @@ def accumulate(acc, x, omega, saturated, setpoint):
         acc[3] += 1.0
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def reduce_samples(X, Omega, Sat, setpoint, acc):
     """accumulate() over the rows of a record (X (S, 12), Omega (S, n), Sat (S,))."""
     for s in range(X.shape[0]):
-        accumulate(acc, X[s], Omega[s], Sat[s], setpoint)
+        accumulate(acc, X[s], np.cos(X[s, 3]) * np.cos(X[s, 4]), Omega[s], Sat[s], setpoint)

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from .jit import kernel
 
 __all__ = ["rotation", "paper_state"]
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def rotation(qpos, R):
     """MuJoCo's body rotation R_mj (3, 3), body FLU to world, from qpos[3:7] = (w, x, y, z)."""
     w, qx, qy, qz = qpos[3], qpos[4], qpos[5], qpos[6]
@@ -31,7 +31,7 @@ def rotation(qpos, R):
     R[2, 2] = 1.0 - 2.0 * (xx + yy)
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def paper_state(qpos, qvel, R, x):
     r"""Fill x (12,) with the paper state (x, y, z, phi, theta, psi, u, v, w, p, q, r).
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from .jit import kernel
 
 from .paper_controller import clipped_speeds, paper_command
 from .plant import body_wrench, motors, spin_sum
@@ -106,61 +106,63 @@ def new_runs(events, omega0, spin, dist_frd) -> Runs:
     )
 
 
-@njit(cache=True, nogil=True)
-def apply_events(i, k, pl, runs, ctrlrange, act):
+@kernel
+def apply_events(i, k, spin, runs, ctrlrange, act):
     """Apply run i's events due at step k (ctrlrange: the run's actuator ranges, (nu, 2))."""
-    E = runs.ev_step.shape[1]
-    while runs.ev_next[i] < E and runs.ev_step[i, runs.ev_next[i]] <= k:
-        e = runs.ev_next[i]
+    alive, omega, ev_next, ev_step = runs.alive, runs.omega, runs.ev_next, runs.ev_step
+    E = ev_step.shape[1]
+    while ev_next[i] < E and ev_step[i, ev_next[i]] <= k:
+        e = ev_next[i]
         kind, m = runs.ev_kind[i, e], runs.ev_motor[i, e]
         if kind == KILL:
-            runs.alive[i, m] = 0.0
-            runs.omega[i, m] = 0.0
+            alive[i, m] = 0.0
+            omega[i, m] = 0.0
             ctrlrange[act[m], 0] = 0.0  # MuJoCo's actuator produces nothing whatever is commanded
             ctrlrange[act[m], 1] = 0.0
-            runs.wR_prev[i] = spin_sum(pl.spin, runs.omega[i])  # a dead rotor's spin-down does not yaw the body
+            runs.wR_prev[i] = spin_sum(spin, omega[i])  # a dead rotor's spin-down does not yaw the body
         elif kind == SWITCH:
             runs.config[i] = runs.ev_value[i, e]
-        runs.ev_next[i] = e + 1
+        ev_next[i] = e + 1
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def control_step(i, k, tab, pl, runs, qpos, qvel, ctrlrange, act):
     """Events, rotation and (on control steps) the controller for run i at step k.
 
     Returns True on a control step: then ``runs.x[i]``, ``runs.wr[i]``,
     ``runs.omega_cmd[i]`` and ``runs.saturated[i]`` are this step's sample.
     """
-    apply_events(i, k, pl, runs, ctrlrange, act)
-    rotation(qpos, runs.R[i])
+    apply_events(i, k, pl.spin, runs, ctrlrange, act)
+    R, x, wr, omega_cmd = runs.R[i], runs.x[i], runs.wr[i], runs.omega_cmd[i]
+    rotation(qpos, R)
     if pl.every != 1 and k % pl.every != 0:
         return False
-    x = runs.x[i]
-    paper_state(qpos, qvel, runs.R[i], x)
-    runs.saturated[i] = paper_command(tab, runs.config[i], x, runs.wr[i])
-    clipped_speeds(runs.wr[i], tab.omega_r_max, runs.omega_cmd[i])
+    paper_state(qpos, qvel, R, x)
+    runs.saturated[i] = paper_command(tab, runs.config[i], x, wr)
+    clipped_speeds(wr, tab.omega_r_max, omega_cmd)
     if pl.tau_s == 0.0:  # rotors follow at once; Eq 16's torque spread over the period
-        om = runs.omega[i]
+        om, alive = runs.omega[i], runs.alive[i]
         for j in range(om.shape[0]):
-            om[j] = runs.omega_cmd[i, j] * runs.alive[i, j]
+            om[j] = omega_cmd[j] * alive[j]
         wR = spin_sum(pl.spin, om)
         runs.wR_dot[i] = (wR - runs.wR_prev[i]) / pl.period
         runs.wR_prev[i] = wR
     return True
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def plant_step(i, pl, runs, qvel, ctrl, xfrc, act):
     """Motors, actuator thrusts and body wrench of run i for the physics step to come."""
     om = runs.omega[i]
     if pl.tau_s > 0.0:
         runs.wR_dot[i] = motors(pl, runs.omega_cmd[i], runs.alive[i], om)
+    b = pl.b
     for j in range(om.shape[0]):
-        ctrl[act[j]] = pl.b * om[j] * om[j]
+        ctrl[act[j]] = b * om[j] * om[j]
     body_wrench(pl, runs.R[i], qvel, om, runs.wR_dot[i], runs.dist[i], xfrc)
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def end_reason(qpos, sensordata, contact_sensors):
     """After a physics step: GROUND_CONTACT (a leg's distance sensor to the floor is negative),
     ATTITUDE_LOST (body z below the horizon: R_33 < 0), or 0."""

@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from ..core.reduce import new_accumulators, reduce_samples
 from ..sim.flight import FlightRecord
 
 __all__ = [
@@ -31,6 +32,7 @@ __all__ = [
     "verdict",
     "verdict_of",
     "metrics_dict",
+    "metrics_from_accumulators",
     "position_error",
     "speed",
     "tilt_deg",
@@ -87,29 +89,35 @@ def metrics_dict(
     }
 
 
+def metrics_from_accumulators(acc: np.ndarray, last_x: np.ndarray, setpoint, period_s: float) -> dict[str, float]:
+    """The metrics of one flight from its reductions (:mod:`hexfail_mj.core.reduce`) and final state."""
+    return metrics_dict(
+        math.sqrt(acc[0]),
+        position_error(last_x, setpoint),
+        math.degrees(math.acos(min(1.0, max(-1.0, acc[1])))),
+        last_x[11],
+        heading_error(last_x, setpoint),
+        acc[2],
+        acc[3] * period_s,
+        speed(last_x),
+    )
+
+
 def flight_metrics(rec: FlightRecord) -> dict[str, float]:
     """The metrics of a flight after the kill (the whole flight if healthy).
 
     Keys: max_position_error_m, final_position_error_m, max_tilt_deg,
     final_yaw_rate_rad_s, final_heading_error_rad, peak_rotor_speed_rad_s,
-    saturated_s. A campaign reduces the same quantities step by step
-    (:class:`hexfail_mj.campaign.RunningMetrics`).
+    saturated_s. The record's samples are folded one by one with the same
+    compiled reduction a campaign applies while it flies.
     """
     after = rec.t_s >= (rec.config.at_s if rec.config.failed else 0.0) - 1e-9
     if not after.any():
         after[-1] = True
-    x = rec.x[after]
-    period = 1.0 / rec.config.control_rate_hz
-    return metrics_dict(
-        position_error(x, rec.setpoint).max(),
-        position_error(x[-1], rec.setpoint),
-        tilt_deg(x).max(),
-        x[-1, 11],
-        heading_error(x[-1], rec.setpoint),
-        rec.omega[after].max(),
-        rec.saturated[after].sum() * period,
-        speed(x[-1]),
-    )
+    acc = new_accumulators(1)
+    x = np.ascontiguousarray(rec.x[after])
+    reduce_samples(x, np.ascontiguousarray(rec.omega[after]), rec.saturated[after], rec.setpoint, acc[0])
+    return metrics_from_accumulators(acc[0], x[-1], rec.setpoint, 1.0 / rec.config.control_rate_hz)
 
 
 def verdict_of(m: dict[str, float], end_reason: str) -> str:

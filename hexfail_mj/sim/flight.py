@@ -24,18 +24,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 import mujoco
 import numpy as np
 
 from ..analysis.controller import Controller, make_controller
+from ..analysis.layout import PNPNPN, RotorLayout
+from ..analysis.lqr import design_lqr
+from ..analysis.params import HexParams
 from ..core.loops import fly_loop
 from ..core.paper_controller import paper_tables
 from ..core.plant import plant_constants
 from ..core.step import KILL, SWITCH, new_runs
-from ..analysis.layout import PNPNPN, RotorLayout
-from ..analysis.lqr import design_lqr
-from ..analysis.params import HexParams
 from .frames import mujoco_state, paper_states
 from .model import load_model, rotor_ids
 
@@ -156,6 +157,8 @@ class FlightRecord:
         Hover position (NED) and heading.
     active_rotors_after : ndarray (n,) of bool
         Rotors the failure controller's trim spins.
+    loop_wall_s : float
+        Wall time of the stepping loop alone [s] (set-up and record excluded).
     """
 
     config: FlightConfig
@@ -169,6 +172,7 @@ class FlightRecord:
     end_reason: str
     setpoint: np.ndarray
     active_rotors_after: np.ndarray
+    loop_wall_s: float = dataclasses.field(default=0.0, compare=False)
 
     @property
     def kill_s(self) -> float:
@@ -260,6 +264,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     S = n_steps // every + 2
     rec = {"q": np.empty((S, 7)), "v": np.empty((S, 6)), "wr": np.empty((S, n)), "cmd": np.empty((S, n))}
     rec.update(omega=np.empty((S, n)), sat=np.empty(S, dtype=np.bool_))
+    t0 = time.perf_counter()
     j, reason, steps = fly_loop(
         model._address, data._address, cfg.integrator == "euler", n_steps,
         paper_tables([healthy, failure]), pl, runs,
@@ -267,6 +272,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
         data.sensordata, contact_sensors(model),
         rec["q"], rec["v"], rec["wr"], rec["cmd"], rec["omega"], rec["sat"],
     )  # fmt: skip
+    loop_wall_s = time.perf_counter() - t0
 
     end_reason = END_REASONS[reason]
     t_s = np.arange(j) * (every * dt)
@@ -291,4 +297,5 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
         end_reason=end_reason,
         setpoint=setpoint,
         active_rotors_after=failure.omega_r_bar > 0,
+        loop_wall_s=loop_wall_s,
     )

@@ -1,0 +1,144 @@
+"""The compiled flight core against the readable numpy references (Figure 4, Eq 8-9, 15-16)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hexfail_mj.analysis.classification import symmetry_classes
+from hexfail_mj.analysis.controller import make_controller
+from hexfail_mj.analysis.layout import PNPNPN, PPNNPN
+from hexfail_mj.analysis.params import HexParams
+from hexfail_mj.core.paper_controller import paper_tables, rotor_command
+from hexfail_mj.core.plant import body_wrench, motors, plant_constants
+from hexfail_mj.core.state import paper_state, rotation
+from hexfail_mj.core.step import KILL, SWITCH, control_step, new_runs, plant_step
+from hexfail_mj.sim.frames import P, mujoco_state, paper_states
+
+
+def _one_set_per_class():
+    reps = {}
+    for s, c in sorted(symmetry_classes().items(), key=lambda kv: (len(kv[0]), kv[0])):
+        reps.setdefault(c, s)
+    return [()] + list(reps.values())
+
+
+def _random_state(rng, scale):
+    x = rng.normal(scale=scale, size=12)
+    x[2] -= 2.0
+    x[4] = np.clip(x[4], -1.4, 1.4)  # away from the Euler singularity
+    return x
+
+
+@pytest.mark.parametrize("layout", [PNPNPN, PPNNPN], ids=lambda lay: lay.name)
+@pytest.mark.parametrize("frame", ["heading", "lvlh"])
+def test_compiled_controller_equals_numpy_reference(p, layout, frame):
+    """Every symmetry class of failure sets, both layouts, both position frames; small
+    errors (linear range) and large ones (both clip limits of Omega_r reached)."""
+    rng = np.random.default_rng(1)
+    clipped_low = clipped_high = 0
+    for failed in _one_set_per_class():
+        c = make_controller(failed, p, layout, setpoint=(0.3, -0.2, -2.0, 0.4), position_frame=frame, best_effort=True)
+        tab = paper_tables([make_controller((), p, layout, setpoint=c.setpoint, position_frame=frame), c])
+        for scale in (0.05, 3.0):
+            for _ in range(20):
+                x = _random_state(rng, scale)
+                ref = c.rotor_speeds(x)
+                np.testing.assert_allclose(rotor_command(tab, 1, x), ref, rtol=1e-12, atol=1e-9)
+                clipped_low += int(np.any(ref == 0.0) and not failed)
+                clipped_high += int(np.any(ref == p.omega_max))
+    assert clipped_low > 0 and clipped_high > 0  # the clip branches were exercised
+
+
+def test_compiled_controller_dense_gain(p):
+    """A dense gain (no zero pattern) gives the reference law too."""
+    rng = np.random.default_rng(7)
+    K = rng.normal(size=(4, 12))
+    c = make_controller((2,), p, PPNNPN, K=K)
+    tab = paper_tables([c])
+    for _ in range(50):
+        x = _random_state(rng, 0.2)
+        np.testing.assert_allclose(rotor_command(tab, 0, x), c.rotor_speeds(x), rtol=1e-12, atol=1e-9)
+
+
+def test_compiled_state_equals_frames():
+    """The core's paper state (from qpos, qvel) equals frames.paper_states, and inverts mujoco_state."""
+    rng = np.random.default_rng(2)
+    R, x = np.empty((3, 3)), np.empty(12)
+    for _ in range(100):
+        x0 = _random_state(rng, 0.8)
+        qpos, qvel = mujoco_state(x0)
+        rotation(qpos, R)
+        paper_state(qpos, qvel, R, x)
+        np.testing.assert_allclose(x, paper_states(qpos, qvel)[0], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(x, x0, rtol=1e-9, atol=1e-12)
+
+
+def test_motor_lag_is_the_exact_first_order_step():
+    """Omega(t + dt) = Omega_c + (Omega - Omega_c) exp(-dt / tau), the command capped at omega_max
+    and 0 for a dead motor; the returned dOmega_R/dt is sum (-s_i)(Omega_c - Omega)/tau over the
+    living rotors (a dead rotor's spin-down exerts no torque on the body)."""
+    p = HexParams(motor_tau_s=0.03, omega_max=600.0)
+    pl = plant_constants(p, PNPNPN, 0.001, 1)
+    omega = np.array([300.0, 350.0, 400.0, 450.0, 500.0, 550.0])
+    cmd = np.array([400.0, 200.0, 700.0, 450.0, 0.0, 600.0])
+    alive = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 0.0])
+    target = np.minimum(cmd, 600.0) * alive
+    expected = target + (omega - target) * math.exp(-0.001 / 0.03)
+    wR_dot = motors(pl, cmd, alive, omega)
+    np.testing.assert_allclose(omega, expected, rtol=1e-14)
+    assert wR_dot == pytest.approx(float(pl.spin @ ((target - np.array([300, 350, 400, 450, 500, 550])) * alive)) / 0.03)
+
+
+def test_body_wrench_equals_eq_8_9_15_16():
+    """Forces: Eq 8-9 in the body frame, -K_T (u, v, 0) - K_D |V| (u, v, w), rotated to the world.
+    Torques: Eq 15 J_r Omega_R (-q, p, 0) and Eq 16 (0, 0, -J_r dOmega_R/dt) plus the disturbance, FRD."""
+    p = HexParams(J_r=1e-4, K_T=0.1, K_D=0.2)
+    pl = plant_constants(p, PNPNPN, 0.001, 1)
+    rng = np.random.default_rng(3)
+    R, xfrc = np.empty((3, 3)), np.empty(6)
+    for _ in range(20):
+        x = _random_state(rng, 0.7)
+        qpos, qvel = mujoco_state(x)
+        omega = rng.uniform(200, 600, 6)
+        wR_dot, dist = rng.normal(scale=1e3), rng.normal(scale=0.01, size=3)
+        rotation(qpos, R)
+        body_wrench(pl, R, qvel, omega, wR_dot, dist, xfrc)
+        u, v, w, pr, q = x[6], x[7], x[8], x[9], x[10]
+        V = math.sqrt(u * u + v * v + w * w)
+        f_frd = -p.K_T * np.array([u, v, 0.0]) - p.K_D * V * np.array([u, v, w])
+        wR = float(pl.spin @ omega)
+        t_frd = p.J_r * wR * np.array([-q, pr, 0.0]) + np.array([0.0, 0.0, -p.J_r * wR_dot]) + dist
+        R_paper = P @ R @ P  # body FRD -> NED
+        np.testing.assert_allclose(P @ xfrc[:3], R_paper @ f_frd, rtol=1e-10, atol=1e-14)
+        np.testing.assert_allclose(P @ xfrc[3:], R_paper @ t_frd, rtol=1e-10, atol=1e-14)
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.02])
+def test_control_step_applies_events_and_holds_between_control_steps(p, tau):
+    """A kill and a switch as data: after the kill the dead motor is off in MuJoCo's ctrlrange and
+    the plant; after the switch the failure configuration commands; between control steps
+    (every = 4) the command is held; ctrl is b Omega^2 of the produced speeds."""
+    pp = p.replace(motor_tau_s=tau)
+    healthy = make_controller((), pp, setpoint=(0, 0, -2, 0))
+    failed = make_controller((0,), pp, setpoint=(0, 0, -2, 0))
+    tab = paper_tables([healthy, failed])
+    pl = plant_constants(pp, PNPNPN, 0.001, 4)
+    runs = new_runs([[(4, KILL, 0, 0), (8, SWITCH, 0, 1)]], healthy.omega_r_bar**2, pl.spin, [(0, 0, 0)])
+    ctrlrange = np.tile([0.0, 29.8], (6, 1))
+    act = np.arange(6)
+    ctrl, xfrc = np.zeros(6), np.zeros(6)
+    x = np.array([0.01, -0.02, -1.9, 0.02, -0.01, 0.1, 0.1, 0, 0, 0, 0.1, 0])
+    qpos, qvel = mujoco_state(x)
+    for k in range(12):
+        is_control = control_step(0, k, tab, pl, runs, qpos, qvel, ctrlrange, act)
+        assert is_control == (k % 4 == 0)
+        ref = (healthy if k < 8 else failed).rotor_speeds(x)
+        np.testing.assert_allclose(runs.omega_cmd[0], ref, rtol=1e-12)
+        plant_step(0, pl, runs, qvel, ctrl, xfrc, act)
+        np.testing.assert_allclose(ctrl, pp.b * runs.omega[0] ** 2, rtol=1e-15)
+        if k >= 4:
+            assert runs.alive[0, 0] == 0.0 and runs.omega[0, 0] == 0.0 and ctrl[0] == 0.0
+            assert list(ctrlrange[0]) == [0.0, 0.0]
+        if tau == 0.0:
+            np.testing.assert_allclose(runs.omega[0], ref * runs.alive[0], rtol=1e-12)
