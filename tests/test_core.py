@@ -87,7 +87,8 @@ def test_motor_lag_is_the_exact_first_order_step():
     expected = target + (omega - target) * math.exp(-0.001 / 0.03)
     wR_dot = motors(pl, cmd, alive, omega)
     np.testing.assert_allclose(omega, expected, rtol=1e-14)
-    assert wR_dot == pytest.approx(float(pl.spin @ ((target - np.array([300, 350, 400, 450, 500, 550])) * alive)) / 0.03)
+    start = np.array([300.0, 350.0, 400.0, 450.0, 500.0, 550.0])
+    assert wR_dot == pytest.approx(float(pl.spin @ ((target - start) * alive)) / 0.03)
 
 
 def test_body_wrench_equals_eq_8_9_15_16():

@@ -10,7 +10,6 @@ state); :func:`batch_control` runs the control step of every live run of a
 from __future__ import annotations
 
 from .jit import kernel
-
 from .libmujoco import mj_forward, mj_step, mj_step1, mj_step2
 from .reduce import accumulate
 from .state import paper_state, rotation

@@ -23,6 +23,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+
 from .jit import kernel
 
 __all__ = ["PaperTables", "paper_tables", "paper_command", "rotor_command"]

@@ -25,6 +25,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+
 from .jit import kernel
 
 __all__ = ["Plant", "plant_constants", "motors", "body_wrench"]

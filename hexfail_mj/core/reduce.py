@@ -9,6 +9,7 @@ both through :func:`accumulate`, so their metrics are the same arithmetic.
 from __future__ import annotations
 
 import numpy as np
+
 from .jit import kernel
 
 __all__ = ["ACC_FIELDS", "new_accumulators", "accumulate", "reduce_samples"]

@@ -22,8 +22,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from .jit import kernel
 
+from .jit import kernel
 from .paper_controller import clipped_speeds, paper_command
 from .plant import body_wrench, motors, spin_sum
 from .state import paper_state, rotation

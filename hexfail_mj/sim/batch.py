@@ -25,6 +25,7 @@ from ..analysis.controller import make_controller
 from ..analysis.layout import PNPNPN
 from ..analysis.lqr import design_lqr
 from ..analysis.params import HexParams
+from ..core.jit import announce_compile
 from ..core.loops import batch_control
 from ..core.paper_controller import paper_tables
 from ..core.plant import plant_constants
@@ -144,6 +145,7 @@ def run_batch(
     VEL = mujoco.mjtStage.mjSTAGE_VEL.value
     live = None  # all runs
     interrupted = False
+    announce_compile(batch_control)
     t0 = time.perf_counter()
     try:
         with _gc_paused():

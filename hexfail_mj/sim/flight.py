@@ -33,6 +33,7 @@ from ..analysis.controller import Controller, make_controller
 from ..analysis.layout import PNPNPN, RotorLayout
 from ..analysis.lqr import design_lqr
 from ..analysis.params import HexParams
+from ..core.jit import announce_compile
 from ..core.loops import fly_loop
 from ..core.paper_controller import paper_tables
 from ..core.plant import plant_constants
@@ -264,6 +265,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     S = n_steps // every + 2
     rec = {"q": np.empty((S, 7)), "v": np.empty((S, 6)), "wr": np.empty((S, n)), "cmd": np.empty((S, n))}
     rec.update(omega=np.empty((S, n)), sat=np.empty(S, dtype=np.bool_))
+    announce_compile(fly_loop)
     t0 = time.perf_counter()
     j, reason, steps = fly_loop(
         model._address, data._address, cfg.integrator == "euler", n_steps,
