@@ -7,7 +7,12 @@ Examples::
     python -m hexfail_mj.analyze --fail 1,3    # one set in detail
     python -m hexfail_mj.analyze --all --json  # machine-readable
 
-Motors are numbered 1-6; speeds are in rad/s.
+Motors are numbered 1-6; speeds are in rad/s. Every view also gives the
+Available Control Authority Index of Du et al. (ACAI, hexfail_mj.analysis.acai):
+the margin of the hover wrench inside the set of wrenches the rotors can
+produce between zero and full thrust, with yaw (ACAI) and with yaw released
+(ACAIyr); > 0 controllable under the rotor limits, 0 on the boundary, < 0
+the hover itself is out of reach.
 """
 
 from __future__ import annotations
@@ -38,24 +43,43 @@ def _parser() -> ArgumentParser:
     return ap
 
 
-def _row(a) -> str:
+def _indices(a, p, layout) -> tuple[float, float]:
+    """(ACAI, yaw-released ACAI) of one analysed set; the analysis is 0-based, acai takes motors 1..n."""
+    from .analysis.acai import acai
+
+    motors = tuple(i + 1 for i in a.failed)
+    return acai(motors, p, layout), acai(motors, p, layout, yaw_released=True)
+
+
+def _row(a, rho) -> str:
     trim = " ".join(f"{w:5.0f}" for w in a.omega_rad_s)
     case = "" if a.paper_case is None else str(a.paper_case)
     return (
         f"{format_set(a.failed):<12} {case:>4} {a.symmetry_class:>3}  {a.classification:<15}"
         f"{a.yaw or '-':<9} {trim}  {a.residual_yaw_torque_nm:+8.4f} {a.rank_wk if a.rank_wk is not None else '-':>3}"
         f"  {a.allocation or '-':<9} {a.ctrb_rank if a.ctrb_rank is not None else '-':>4}"
+        f"  {rho[0]:+8.4f} {rho[1]:+8.4f}"
     )
 
 
 HEADER = (
     f"{'failed':<12} {'case':>4} {'sym':>3}  {'class':<15}{'yaw':<9} "
     + " ".join(f"{'w' + str(i + 1):>5}" for i in range(6))
-    + f"  {'Mpsi[Nm]':>8} {'rkW':>3}  {'alloc':<9} {'rkU':>4}"
+    + f"  {'Mpsi[Nm]':>8} {'rkW':>3}  {'alloc':<9} {'rkU':>4}  {'ACAI':>8} {'ACAIyr':>8}"
 )
 
 
-def _detail(a, p) -> str:
+def _acai_line(label: str, rho: float) -> str:
+    if rho > 0:
+        meaning = "every wrench within this distance of hover is attainable"
+    elif rho == 0:
+        meaning = "hover wrench on the boundary: some directions at hover cannot be produced at all"
+    else:
+        meaning = "the hover wrench itself is out of reach (minus its distance)"
+    return f"{label}: {rho:+.4f} ({meaning})"
+
+
+def _detail(a, p, rho) -> str:
     from .analysis.linear_model import STATE_NAMES
 
     lines = [
@@ -88,6 +112,9 @@ def _detail(a, p) -> str:
         for v in a.uncontrollable_directions:
             terms = [f"{c:+.4g} {STATE_NAMES[j]}" for j, c in enumerate(v) if abs(c) > 1e-9]
             lines.append("  " + " ".join(terms))
+    lines.append(_acai_line("ACAI          ", rho[0]))
+    lines.append(_acai_line("ACAI yaw free ", rho[1]))
+    lines.append("  (Du et al. 2015; N and N m, rotor thrust limited to [0, b omega_max^2])")
     return "\n".join(lines)
 
 
@@ -110,27 +137,31 @@ def _main(argv) -> int:
         results = analyze_all(p, layout, args.yaw_policy)
     else:
         results = [analyze_set(s, p, layout, args.yaw_policy, subspace=False) for s in PAPER_CASES.values()]
+    indices = [_indices(a, p, layout) for a in results]
     if args.json:
         print(
             json.dumps(
                 {
                     "layout": layout.name,
                     "yaw_policy": args.yaw_policy,
-                    "cases": [a.to_json() for a in results],
+                    "cases": [
+                        {**a.to_json(), "acai": rho[0], "acai_yaw_released": rho[1]}
+                        for a, rho in zip(results, indices, strict=True)
+                    ],
                 },
                 indent=1,
             )
         )
     elif args.fail is not None:
-        print(_detail(results[0], p))
+        print(_detail(results[0], p, indices[0]))
     else:
         print(
             f"layout {layout.name}; trim speeds w1..w6 in rad/s; rkW = rank W_k, rkU = rank of the"
-            " controllability matrix"
+            " controllability matrix; ACAI, ACAIyr = Du et al.'s index with yaw, with yaw released"
         )
         print(HEADER)
-        for a in results:
-            print(_row(a))
+        for a, rho in zip(results, indices, strict=True):
+            print(_row(a, rho))
     return 0
 
 
