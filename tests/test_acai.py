@@ -24,7 +24,7 @@ from hexfail_mj.analysis.acai import (
     attainable_wrench_set,
     hover_wrench,
 )
-from hexfail_mj.analysis.classification import PAPER_CASES, all_failure_sets, symmetry_classes
+from hexfail_mj.analysis.classification import PAPER_CASES, all_failure_sets, analyze_all, symmetry_classes
 from hexfail_mj.analysis.layout import LAYOUTS, PNPNPN, PPNNPN
 from hexfail_mj.analysis.params import HexParams
 
@@ -366,6 +366,24 @@ def test_paper_cases_signs():
         motors = tuple(i + 1 for i in failed0)
         signs[case] = tuple(int(np.sign(acai(motors, TABLE1, yaw_released=yr))) for yr in (False, True))
     assert signs == {0: (1, 1), 1: (0, 1), 2: (0, 1), 3: (0, 1), 4: (0, 0), 5: (-1, 1), 6: (0, 0), 7: (-1, -1)}
+
+
+@pytest.mark.parametrize("layout", [PNPNPN, PPNNPN])
+@pytest.mark.parametrize("name", VEHICLES)
+def test_signs_agree_with_the_rank_classification(layout, name):
+    """Two independent verdicts on all 63 sets: the re-trim, allocation and rank analysis
+    (classification.py, which bounds rotor speeds by omega_max) and the signs of the two
+    indices. For both vehicles: "full" iff ACAI > 0; the yaw-sacrificed classes iff ACAI <= 0 <
+    yaw-released ACAI; "uncontrollable" iff the yaw-released ACAI <= 0."""
+    p = VEHICLES[name]
+    for a in analyze_all(p, layout):
+        motors = tuple(i + 1 for i in a.failed)
+        full, free = acai(motors, p, layout), acai(motors, p, layout, yaw_released=True)
+        verdict = "full" if full > 0 else "yaw_sacrificed" if free > 0 else "uncontrollable"
+        expected = {"yaw_balanced": "yaw_sacrificed", "yaw_spinning": "yaw_sacrificed"}.get(
+            a.classification, a.classification
+        )
+        assert verdict == expected, (motors, a.classification, full, free)
 
 
 def test_docstring_examples():

@@ -268,9 +268,12 @@ class WrenchZonotope:
         k, n = A.shape
         if n == 0:
             return float(np.linalg.norm(g))
+        if self.rank == k and self.facet_margin(g) >= 0:
+            return 0.0
+        # G outside: G - F* != 0 is orthogonal to the free generators, so they span at most k - 1 dimensions
         best = np.sum((g - _corner_patterns(n) @ A.T) ** 2, axis=1).min()  # the vertices
         gen_tol = RANK_RTOL * np.linalg.norm(A, axis=0).max()
-        for s in range(1, min(self.rank, n) + 1):
+        for s in range(1, min(self.rank, k - 1, n) + 1):
             combos, patterns = _faces(n, s)
             free = A.T[combos]  # (m, s, k)
             sv = np.linalg.svd(free, compute_uv=False)
