@@ -195,6 +195,18 @@ def test_lqr_gain_and_cost_identity(p):
     assert PAPER_X0 @ W @ PAPER_X0 == pytest.approx(PAPER_X0 @ P @ PAPER_X0, rel=1e-8)
 
 
+def test_lqr_gain_equals_python_control(p):
+    """design_lqr solves the CARE itself (importing python-control costs every flight a
+    second at start-up); python-control's lqr gives the same gain, Riccati solution and poles."""
+    import control
+
+    d = design_lqr(p=p)
+    K, P, poles = control.lqr(state_matrix(p), input_matrix(p), PAPER_Q, PAPER_R)
+    np.testing.assert_allclose(d.K, K, rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(d.P, P, rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(np.sort_complex(d.poles), np.sort_complex(np.asarray(poles)), rtol=1e-9)
+
+
 def test_lqr_refuses_uncontrollable_pair(p):
     """python-control's lqr does not raise on this pair; design_lqr does."""
     with pytest.raises(NotStabilizableError):

@@ -4,8 +4,12 @@ r"""The LQR gain of Section 5.1, designed once on the healthy vehicle.
 Riccati equation for the pair (A, B_FM) of Appendix A, Q and R of Section
 5.1 and N = 0. The gain is *not* redesigned after failures (Section 3).
 
-python-control's :func:`control.lqr` does not refuse an uncontrollable pair:
-it may return a "gain" that does not stabilise anything. :func:`design_lqr`
+The Riccati equation is solved with :func:`scipy.linalg.solve_continuous_are`,
+the solver python-control's :func:`control.lqr` itself calls (without
+slycot); importing python-control costs about a second, which every flight
+would pay at start-up. ``tests/test_linear_controllability.py`` holds the gain
+equal to :func:`control.lqr`'s. Neither refuses an uncontrollable pair: they
+may return a "gain" that does not stabilise anything, so :func:`design_lqr`
 checks stabilisability first and the closed loop after.
 """
 
@@ -13,8 +17,8 @@ from __future__ import annotations
 
 import dataclasses
 
-import control
 import numpy as np
+from scipy.linalg import solve_continuous_are
 
 from .controllability import is_stabilizable
 from .linear_model import input_matrix, state_matrix
@@ -61,8 +65,9 @@ def design_lqr(
         A, B = state_matrix(p), input_matrix(p)
     if not is_stabilizable(A, B):
         raise NotStabilizableError("(A, B) is not stabilisable: no LQR gain exists")
-    K, P, poles = control.lqr(A, B, Q, R)
-    K, P, poles = np.asarray(K), np.asarray(P), np.asarray(poles)
-    if not np.all(np.real(np.linalg.eigvals(A - B @ K)) < 0):
-        raise NotStabilizableError("python-control returned a gain that does not stabilise (A, B)")
+    P = solve_continuous_are(A, B, Q, R)
+    K = np.linalg.solve(R, B.T @ P)  # K = R^-1 B^T P (N = 0)
+    poles = np.linalg.eigvals(A - B @ K)
+    if not np.all(np.real(poles) < 0):
+        raise NotStabilizableError("the Riccati solution gives a gain that does not stabilise (A, B)")
     return LQRDesign(K=K, P=P, poles=poles)
