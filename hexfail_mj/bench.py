@@ -1,19 +1,22 @@
 """``python -m hexfail_mj.bench``: speed figures (printed, ``--json`` too), checked against nothing.
 
 1. Closed-loop step cost: a 10 s flight at 1 kHz with the paper's controller
-   (``flight.fly``), next to a bare ``mj_step`` loop on the same model,
-   repeats interleaved; the ratio is taken per repeat. The flight's set-up
-   (re-trim, allocation, model load) is measured on its own and reported
-   beside the per-step figure, which is the stepping loop alone.
-2. Campaign throughput: ``campaign.run_batch`` (one Batch, the vectorised
-   controller) for N = 256 and 1024, next to ``Batch.step`` with no controller
-   on the same model and stepping (persistent, stage VEL): the engine's ceiling.
-3. Video: a 10 s flight rendered to 640x480 at 30 fps, split into physics,
+   (``fly``'s compiled loop, ``FlightRecord.loop_wall_s``), next to MuJoCo's own
+   C loop ``mj_step(model, data, nstep=N)`` on the same model (the speed limit)
+   and a Python ``mj_step`` loop; repeats interleaved, ratios per repeat. The
+   flight's set-up (re-trim, allocation, model load, record) is reported apart.
+2. Start-up: the core's compile time (cold numba cache) and a whole
+   ``fly --duration 1`` process with the cache warm.
+3. Campaign throughput: ``run_batch`` (one Batch, the compiled control step
+   of every run between steps) for N = 256 and 1024, next to ``Batch.step``
+   with no controller on the same model and stepping (persistent, stage VEL):
+   the engine's ceiling.
+4. Video: a 10 s flight rendered to 640x480 at 30 fps, split into physics,
    rendering and encoding.
-4. Analysis: all 63 failure sets classified, in process and as the
+5. Analysis: all 63 failure sets classified, in process and as the
    ``analyze --all --json`` command (interpreter start and imports included).
 
-Targets (README): closed loop <= 3x the bare step, campaign >= 70 % of the
+Targets (README): closed loop <= 1.3x the C loop, campaign >= 90 % of the
 ceiling, video <= 6 s, analysis < 1 s. Machines are noisy: medians of
 repeats, every ratio within one run.
 """
@@ -35,6 +38,7 @@ PROG = "python -m hexfail_mj.bench"
 
 
 def _bare_step_us(model, n: int) -> float:
+    """A Python loop of mj_step calls, per step [us]."""
     import mujoco
 
     data = mujoco.MjData(model)
@@ -46,26 +50,27 @@ def _bare_step_us(model, n: int) -> float:
     return (time.perf_counter() - t) / n * 1e6
 
 
-def _setup_s(cfg, K) -> float:
-    """What fly() does before its first step: model, data, both controllers and their laws."""
+def _c_step_us(model, n: int) -> float:
+    """MuJoCo's own C loop, mj_step(model, data, nstep=n), per step [us]: the speed limit."""
     import mujoco
 
-    from .sim.flight import _controllers
-    from .sim.model import load_model
-
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("hover").id)
     t = time.perf_counter()
-    mujoco.MjData(load_model(cfg.params))
-    _controllers(cfg, K)
-    return time.perf_counter() - t
+    mujoco.mj_step(model, data, nstep=n)
+    return (time.perf_counter() - t) / n * 1e6
 
 
 def closed_loop(repeats: int) -> dict:
-    """Step cost of flight.fly (the 1,3,5 failure, 10 s at 1 kHz) against a bare mj_step loop.
+    """Step cost of flight.fly (the 1,3,5 failure, 10 s at 1 kHz) against MuJoCo's C loop.
 
-    ``closed_loop_step_us`` is the stepping loop: fly()'s wall time less its
-    set-up (re-trim LP and tie-break, allocation, model load: ~10 ms per
-    flight, measured on its own and reported as ``flight_setup_ms``);
-    ``flight_us_per_step`` is fly() whole.
+    ``closed_loop_step_us`` is fly()'s stepping loop alone
+    (``FlightRecord.loop_wall_s``: the compiled loop, controller and plant
+    terms included); ``flight_setup_ms`` is the rest of fly() (re-trim LP and
+    tie-break, allocation, model load, the record); ``c_step_us`` is
+    ``mj_step(model, data, nstep=N)`` on the same model, ``bare_step_us`` a
+    Python loop of ``mj_step``. Repeats are interleaved and every ratio is
+    taken within a repeat.
     """
     from .analysis.lqr import design_lqr
     from .sim.flight import FlightConfig, fly
@@ -74,30 +79,51 @@ def closed_loop(repeats: int) -> dict:
     cfg = FlightConfig(failed=(0, 2, 4))
     K = design_lqr(p=cfg.params).K
     steps = int(round(cfg.duration_s / cfg.timestep_s))
-    fly(cfg, K=K)  # warm: imports, first-call caches
-    bare, loop, whole, setup, ratios = [], [], [], [], []
+    fly(cfg, K=K)  # warm: imports, compiled code loaded
+    rows = []
     for _ in range(repeats):
         model = load_model(cfg.params)
-        b = _bare_step_us(model, steps)
-        su = _setup_s(cfg, K)
+        c = _c_step_us(model, steps)
+        bare = _bare_step_us(model, steps)
         t = time.perf_counter()
-        fly(cfg, K=K)
+        rec = fly(cfg, K=K)
         total = time.perf_counter() - t
-        c = (total - su) / steps * 1e6
-        bare.append(b)
-        loop.append(c)
-        whole.append(total / steps * 1e6)
-        setup.append(su)
-        ratios.append(c / b)
-    us = statistics.median(loop)
+        loop = rec.loop_wall_s / steps * 1e6
+        rows.append((c, bare, loop, total, loop / c, loop / bare))
+    med = [statistics.median(col) for col in zip(*rows, strict=True)]
+    c, bare, loop, total, vs_c, vs_bare = med
     return {
-        "bare_step_us": statistics.median(bare),
-        "closed_loop_step_us": us,
-        "closed_loop_ratio": statistics.median(ratios),
-        "real_time_factor": 1e6 / us / 1000.0,
-        "flight_setup_ms": 1e3 * statistics.median(setup),
-        "flight_us_per_step": statistics.median(whole),
+        "c_step_us": c,
+        "bare_step_us": bare,
+        "closed_loop_step_us": loop,
+        "closed_loop_vs_c": vs_c,
+        "closed_loop_ratio": vs_bare,
+        "real_time_factor": 1e6 / loop / 1000.0,
+        "flight_setup_ms": 1e3 * (total - loop * steps / 1e6),
+        "flight_us_per_step": total / steps * 1e6,
     }
+
+
+def compile_and_startup() -> dict:
+    """The core's compile time (a cold numba cache, in a fresh process) and a warm start.
+
+    ``compile_s``: a ``fly --duration 1`` process with an empty cache, less the
+    same process with the cache warm (``startup_s``, the whole command as a user
+    runs it: interpreter, imports, set-up and the 1 s flight).
+    """
+    import subprocess
+
+    cmd = [sys.executable, "-m", "hexfail_mj.fly", "--fail", "1,3,5", "--no-video", "--duration", "1", "--at", "0.5"]
+
+    def timed(env) -> float:
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        return time.perf_counter() - t
+
+    with tempfile.TemporaryDirectory() as cache:
+        cold = timed({**os.environ, "NUMBA_CACHE_DIR": cache})
+        warm = timed({**os.environ, "NUMBA_CACHE_DIR": cache})
+    return {"compile_s": cold - warm, "startup_s": warm}
 
 
 def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
@@ -111,6 +137,7 @@ def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
     for n in sizes:
         cfg = CampaignConfig(sets=((0, 2, 4),), runs=n, seed=0, duration_s=duration_s, kill_window_s=(0.5, 1.0))
         scen = draw_scenarios(cfg)
+        run_batch(scen[:2], duration_s=0.01)  # warm: compiled code loaded
         steps = int(round(duration_s / 0.001))
         rates, ceilings, ratios = [], [], []
         for _ in range(repeats):
@@ -198,6 +225,7 @@ def _main(argv) -> int:
         raise UsageError(str(e)) from None
     reps = 1 if args.quick else args.repeats
     res = closed_loop(reps)
+    res.update(compile_and_startup())
     res["campaign"] = campaign((32, 64) if args.quick else (256, 1024), max(1, reps // 2 + 1))
     res["video"] = video()
     res["analysis_all_s"] = analysis(reps)
@@ -207,17 +235,21 @@ def _main(argv) -> int:
         return 0
     v = res["video"]
     print(
-        f"closed loop : {res['closed_loop_step_us']:.2f} us/step vs bare mj_step {res['bare_step_us']:.2f} us "
-        f"-> {res['closed_loop_ratio']:.2f}x (target <= 3x); {res['real_time_factor']:.0f}x real time"
+        f"closed loop : {res['closed_loop_step_us']:.2f} us/step vs MuJoCo's C loop {res['c_step_us']:.2f} us "
+        f"-> {res['closed_loop_vs_c']:.2f}x (target <= 1.3x); {res['real_time_factor']:.0f}x real time"
     )
     print(
-        f"              + {res['flight_setup_ms']:.1f} ms set-up per flight (re-trim, allocation, model): "
-        f"{res['flight_us_per_step']:.2f} us/step for the whole fly() call"
+        f"              a Python mj_step loop: {res['bare_step_us']:.2f} us/step; "
+        f"+ {res['flight_setup_ms']:.1f} ms set-up per flight (re-trim, allocation, model, record)"
+    )
+    print(
+        f"start-up    : fly --duration 1 in {res['startup_s']:.2f} s with numba's cache warm; "
+        f"first run after install compiles for {res['compile_s']:.1f} s more"
     )
     for c in res["campaign"]:
         print(
             f"campaign    : N={c['n_sims']:>5}: {c['sim_s_per_wall_s']:.0f} sim-s/wall-s vs ceiling "
-            f"{c['ceiling_sim_s_per_wall_s']:.0f} -> {100 * c['ratio']:.0f}% (target >= 70%)"
+            f"{c['ceiling_sim_s_per_wall_s']:.0f} -> {100 * c['ratio']:.0f}% (target >= 90%)"
         )
     print(
         f"video       : {v['total_s']:.2f} s = physics {v['physics_s']:.2f} + render {v['render_s']:.2f} "

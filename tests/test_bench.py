@@ -10,6 +10,7 @@ def test_bench_quick_json_shape(capsys):
     out = json.loads(capsys.readouterr().out)
     keys = {"bare_step_us", "closed_loop_step_us", "closed_loop_ratio", "campaign", "video", "analysis_all_s"}
     keys |= {"flight_setup_ms", "flight_us_per_step", "real_time_factor", "analysis_cli_s"}
+    keys |= {"c_step_us", "closed_loop_vs_c", "compile_s", "startup_s"}
     assert keys <= set(out)
     assert [c["n_sims"] for c in out["campaign"]] == [32, 64]
     assert {"n_sims", "sim_s_per_wall_s", "ceiling_sim_s_per_wall_s", "ratio"} <= set(out["campaign"][0])

@@ -62,6 +62,14 @@ def paper_tables(controllers) -> PaperTables:
 
 
 @kernel
+def wrap_angle(a):
+    """a wrapped to [-pi, pi) (as (a + pi) mod 2 pi - pi), without a division when it is already there."""
+    if -math.pi <= a < math.pi:
+        return a
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@kernel
 def paper_command(tab, c, x, wr):
     """Fill wr (n,) with the unclipped Omega_r of configuration c for the paper state x.
 
@@ -72,7 +80,7 @@ def paper_command(tab, c, x, wr):
     if tab.heading:
         cs, sn = math.cos(x[5]), math.sin(x[5])
         ex, ey = cs * ex + sn * ey, cs * ey - sn * ex
-    dpsi = (x[5] - sp[3] + math.pi) % (2.0 * math.pi) - math.pi
+    dpsi = wrap_angle(x[5] - sp[3])
     mk = tab.minus_K
     u0 = u1 = u2 = u3 = 0.0
     for j in range(12):
