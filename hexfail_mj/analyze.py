@@ -44,10 +44,10 @@ def _parser() -> ArgumentParser:
 
 
 def _indices(a, p, layout) -> tuple[float, float]:
-    """(ACAI, yaw-released ACAI) of one analysed set; the analysis is 0-based, acai takes motors 1..n."""
+    """(ACAI, yaw-released ACAI) of one analysed set."""
     from .analysis.acai import acai
 
-    motors = tuple(i + 1 for i in a.failed)
+    motors = a.failed
     return acai(motors, p, layout), acai(motors, p, layout, yaw_released=True)
 
 

@@ -76,7 +76,7 @@ def closed_loop(repeats: int) -> dict:
     from .sim.flight import FlightConfig, fly
     from .sim.model import load_model
 
-    cfg = FlightConfig(failed=(0, 2, 4))
+    cfg = FlightConfig(failed=(1, 3, 5))
     K = design_lqr(p=cfg.params).K
     steps = int(round(cfg.duration_s / cfg.timestep_s))
     fly(cfg, K=K)  # warm: imports, compiled code loaded
@@ -135,7 +135,7 @@ def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
 
     out = []
     for n in sizes:
-        cfg = CampaignConfig(sets=((0, 2, 4),), runs=n, seed=0, duration_s=duration_s, kill_window_s=(0.5, 1.0))
+        cfg = CampaignConfig(sets=((1, 3, 5),), runs=n, seed=0, duration_s=duration_s, kill_window_s=(0.5, 1.0))
         scen = draw_scenarios(cfg)
         run_batch(scen[:2], duration_s=0.01)  # warm: compiled code loaded
         steps = int(round(duration_s / 0.001))
@@ -171,7 +171,7 @@ def video() -> dict:
     from .viz.video import render_video
 
     t = time.perf_counter()
-    rec = fly(FlightConfig(failed=(0, 2, 4)))
+    rec = fly(FlightConfig(failed=(1, 3, 5)))
     physics = time.perf_counter() - t
     with tempfile.TemporaryDirectory() as d:
         info = render_video(rec, os.path.join(d, "bench.mp4"), 640, 480, 30.0, verdict_text="yaw_sacrificed")

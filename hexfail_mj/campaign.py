@@ -94,7 +94,7 @@ def summarize(scenarios, metrics, reasons, sets, p=None) -> list[dict]:
             continue
         verdicts = [verdict_of(metrics[i], reasons[i]) for i in rows]
         entry = {
-            "failed": [i + 1 for i in failed],
+            "failed": list(failed),
             "classification": analyze_set(failed, p, subspace=False).classification if failed else "full",
             "runs": len(rows),
             "recovered": verdicts.count("recovered"),
@@ -137,7 +137,7 @@ def _table(rows) -> str:
     for r in rows:
         e, t, w = r["max_position_error_m"], r["max_tilt_deg"], r["peak_rotor_speed_rad_s"]
         lines.append(
-            f"{format_set([i - 1 for i in r['failed']]):<12} {r['classification']:<15} {r['runs']:>5} "
+            f"{format_set(r['failed']):<12} {r['classification']:<15} {r['runs']:>5} "
             f"{r['recovered']:>6} {r['yaw_sacrificed']:>6} {r['lost']:>6}   {e['p50']:>8.3g}/{e['p95']:<8.3g}"
             f"   {t['p50']:>8.3g}/{t['p95']:<9.3g}   {w['p50']:>9.0f}/{w['p95']:<10.0f}"
         )

@@ -2,8 +2,7 @@
 
 Bad input never produces a traceback: :class:`UsageError` carries a one-line
 message, :func:`run` prints it as ``<prog>: error: <message>`` and returns 2.
-Rotors are numbered 1..6 here and only here (and in reports); the library
-is 0-based.
+Motors are numbered 1..6, as everywhere in hexfail_mj's interfaces.
 """
 
 from __future__ import annotations
@@ -27,7 +26,7 @@ class ArgumentParser(argparse.ArgumentParser):
 
 
 def parse_rotor_set(text: str, n: int = 6, allow_all_failed: bool = True) -> tuple[int, ...]:
-    """``"1,3,5"`` -> (0, 2, 4). ``""`` or ``"none"`` -> ().
+    """``"1,3,5"`` -> (1, 3, 5), sorted. ``""`` or ``"none"`` -> ().
 
     Raises UsageError for a bad number, a repeat, an empty item, or a motor
     outside 1..n.
@@ -46,17 +45,17 @@ def parse_rotor_set(text: str, n: int = 6, allow_all_failed: bool = True) -> tup
             raise UsageError(f"--fail {text!r}: {item!r} is not a motor number (1-{n})") from None
         if not 1 <= k <= n:
             raise UsageError(f"--fail {text!r}: motor {k} does not exist (motors are 1-{n})")
-        if k - 1 in out:
+        if k in out:
             raise UsageError(f"--fail {text!r}: motor {k} given twice")
-        out.append(k - 1)
+        out.append(k)
     if len(out) > n:
         raise UsageError(f"--fail {text!r}: more than {n} motors")
     return tuple(sorted(out))
 
 
 def format_set(failed: Sequence[int]) -> str:
-    """(0, 2, 4) -> "1,3,5"; () -> "none"."""
-    return ",".join(str(i + 1) for i in failed) or "none"
+    """Motor numbers (1, 3, 5) -> "1,3,5"; () -> "none"."""
+    return ",".join(str(i) for i in failed) or "none"
 
 
 def run(prog: str, body: Callable[[], int]) -> int:

@@ -181,7 +181,7 @@ def _main(argv) -> int:
         plot_flight(rec, plot, verdict_text=v)
     if args.json:
         out = {
-            "failed": [i + 1 for i in failed],
+            "failed": list(failed),
             "classification": analysis.classification,
             "verdict": v,
             "end_reason": rec.end_reason,

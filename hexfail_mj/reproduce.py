@@ -23,30 +23,31 @@ PROG = "python -m hexfail_mj.reproduce"
 
 
 def scenarios():
-    """(name, paper figures, case failure set, model, controllable_ic)."""
+    """(name, paper figures, failed motors (1..6), model, controllable_ic)."""
     return [
         ("case0_linear", "Figures 6-8", (), "linear", False),
-        ("case1_linear", "Figures 9-11", (0,), "linear", False),
-        ("case1_controllable_linear", "Figures 12-14", (0,), "linear", True),
-        ("case3_linear", "Figures 15-17", (0, 2), "linear", False),
-        ("case4_linear", "Figure 18", (0, 1), "linear", False),
-        ("case5_linear", "Figures 19-21", (0, 2, 4), "linear", False),
-        ("case5_controllable_linear", "Figures 22-24", (0, 2, 4), "linear", True),
-        ("case2_nonlinear", "Figures 26-28", (0, 3), "nonlinear", False),
-        ("case3_nonlinear", "Figures 29-31", (0, 2), "nonlinear", False),
+        ("case1_linear", "Figures 9-11", (1,), "linear", False),
+        ("case1_controllable_linear", "Figures 12-14", (1,), "linear", True),
+        ("case3_linear", "Figures 15-17", (1, 3), "linear", False),
+        ("case4_linear", "Figure 18", (1, 2), "linear", False),
+        ("case5_linear", "Figures 19-21", (1, 3, 5), "linear", False),
+        ("case5_controllable_linear", "Figures 22-24", (1, 3, 5), "linear", True),
+        ("case2_nonlinear", "Figures 26-28", (1, 4), "nonlinear", False),
+        ("case3_nonlinear", "Figures 29-31", (1, 3), "nonlinear", False),
     ]
 
 
 def run_scenario(failed, model: str, controllable_ic: bool, t_end_s: float = 10.0, p=None):
-    """Simulate one scenario; returns (record, x0)."""
+    """Simulate one scenario (``failed``: motor numbers 1..6); returns (record, x0)."""
     from .analysis.controllability import controllable_initial_condition
     from .analysis.controller import make_controller
     from .analysis.linear_model import input_matrix, state_matrix
+    from .analysis.motors import rotor_indices
     from .analysis.params import HexParams
     from .analysis.simulate import PAPER_X0, simulate_linear, simulate_nonlinear
 
     p = p or HexParams()
-    ctrl = make_controller(failed, p, best_effort=True)
+    ctrl = make_controller(rotor_indices(failed), p, best_effort=True)
     x0 = PAPER_X0.copy()
     if controllable_ic:
         Bc = input_matrix(p) @ ctrl.allocation.realised
@@ -71,7 +72,7 @@ def _main(argv) -> int:
 
     for name, figs, failed, model, cic in scenarios():
         rec, x0 = run_scenario(failed, model, cic, args.duration)
-        motors = ",".join(str(i + 1) for i in failed) or "none"
+        motors = ",".join(str(i) for i in failed) or "none"
         title = f"{name.replace('_', ' ')} (failed {motors}; paper {figs})"
         path = plot_eom(rec, out / f"{name}.png", title)
         xf = rec.x[-1]

@@ -30,7 +30,7 @@ from hexfail_mj.analysis.params import HexParams
 
 TABLE1 = HexParams()
 VEHICLES = {"table1": TABLE1, "du": DU_HEXACOPTER}
-SETS = [()] + [tuple(i + 1 for i in s) for s in all_failure_sets()]  # motors 1..6
+SETS = [()] + all_failure_sets()  # motors 1..6
 
 
 def _k(p):
@@ -275,8 +275,7 @@ def test_symmetry_classes_share_their_index(layout, name):
     an isometry of the wrench space fixing hover, so every set of one class has one index."""
     p = VEHICLES[name]
     by_class = {}
-    for failed0, cls in symmetry_classes(layout).items():
-        motors = tuple(i + 1 for i in failed0)
+    for motors, cls in symmetry_classes(layout).items():
         values = (acai(motors, p, layout), acai(motors, p, layout, yaw_released=True))
         by_class.setdefault(cls, []).append(values)
     assert len(by_class) == len(set(symmetry_classes(layout).values()))
@@ -362,8 +361,7 @@ def test_paper_cases_signs():
     vehicle has a margin; with yaw released, the four cases the paper calls controllable for an
     emergency landing (1, 2, 3, 5) have one, Cases 4 and 6 sit on the boundary, Case 7 is out."""
     signs = {}
-    for case, failed0 in PAPER_CASES.items():
-        motors = tuple(i + 1 for i in failed0)
+    for case, motors in PAPER_CASES.items():
         signs[case] = tuple(int(np.sign(acai(motors, TABLE1, yaw_released=yr))) for yr in (False, True))
     assert signs == {0: (1, 1), 1: (0, 1), 2: (0, 1), 3: (0, 1), 4: (0, 0), 5: (-1, 1), 6: (0, 0), 7: (-1, -1)}
 
@@ -377,7 +375,7 @@ def test_signs_agree_with_the_rank_classification(layout, name):
     yaw-released ACAI; "uncontrollable" iff the yaw-released ACAI <= 0."""
     p = VEHICLES[name]
     for a in analyze_all(p, layout):
-        motors = tuple(i + 1 for i in a.failed)
+        motors = a.failed
         full, free = acai(motors, p, layout), acai(motors, p, layout, yaw_released=True)
         verdict = "full" if full > 0 else "yaw_sacrificed" if free > 0 else "uncontrollable"
         expected = {"yaw_balanced": "yaw_sacrificed", "yaw_spinning": "yaw_sacrificed"}.get(

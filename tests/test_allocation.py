@@ -6,9 +6,13 @@ import numpy as np
 import pytest
 
 from hexfail_mj.analysis.allocation import NoAllocationError, allocate, truncated_allocation
-from hexfail_mj.analysis.classification import PAPER_CASES
+from hexfail_mj.analysis.classification import PAPER_CASES as CASE_MOTORS
 from hexfail_mj.analysis.layout import PNPNPN, RotorLayout
+from hexfail_mj.analysis.motors import rotor_indices
 from hexfail_mj.analysis.trim import find_trim
+
+#: The paper's cases as 0-based rotor indices, for the internals (trim, allocation, controller).
+PAPER_CASES = {k: rotor_indices(v) for k, v in CASE_MOTORS.items()}
 
 R3 = math.sqrt(3)
 

@@ -38,20 +38,20 @@ def _assert_batch_equals_fly(cfg, p=None):
 
 def test_campaign_run_equals_single_flight():
     """The same scenario flown in the batch and by fly: same verdict and metrics."""
-    cfg = CampaignConfig(sets=((0, 2, 4), (0,), (0, 1), (0, 1, 2)), runs=2, seed=3, duration_s=4.0)
+    cfg = CampaignConfig(sets=((1, 3, 5), (1,), (1, 2), (1, 2, 3)), runs=2, seed=3, duration_s=4.0)
     _assert_batch_equals_fly(cfg)
 
 
 def test_campaign_saturation_equals_single_flight():
     """With a 520 rad/s rotor limit (Case 5 trims at 513 rad/s) and large offsets the
     rotors saturate; the batch counts the saturated time as fly does."""
-    cfg = CampaignConfig(sets=((), (0, 2, 4)), runs=2, seed=5, duration_s=3.0, offset_scale=8.0)
+    cfg = CampaignConfig(sets=((), (1, 3, 5)), runs=2, seed=5, duration_s=3.0, offset_scale=8.0)
     res = _assert_batch_equals_fly(cfg, HexParams(omega_max=520.0))
     assert sum(m["saturated_s"] > 0 for m in res.metrics) >= 2
 
 
 def test_seed_reproducibility():
-    cfg = CampaignConfig(sets=((0,), (0, 2)), runs=3, seed=11, duration_s=3.0)
+    cfg = CampaignConfig(sets=((1,), (1, 3)), runs=3, seed=11, duration_s=3.0)
     a, b = draw_scenarios(cfg), draw_scenarios(cfg)
     assert a == b
     assert draw_scenarios(CampaignConfig(sets=cfg.sets, runs=3, seed=12, duration_s=3.0)) != a
@@ -71,9 +71,7 @@ def test_campaign_agrees_with_analysis(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert len(out["sets"]) == 13 and not out["interrupted"]
     for row in out["sets"]:
-        assert row["classification"] == (
-            analyze_set([i - 1 for i in row["failed"]]).classification if row["failed"] else "full"
-        )
+        assert row["classification"] == (analyze_set(row["failed"]).classification if row["failed"] else "full")
         if row["classification"] == "uncontrollable":
             assert row["lost"] == row["runs"], row
         elif row["classification"] == "full":
@@ -152,7 +150,7 @@ def test_out_is_a_file(tmp_path, capsys):
 
 
 def test_scenarios_spread():
-    cfg = CampaignConfig(sets=((0,),), runs=200, seed=0, mass_spread=0.05, kill_window_s=(1.0, 3.0))
+    cfg = CampaignConfig(sets=((1,),), runs=200, seed=0, mass_spread=0.05, kill_window_s=(1.0, 3.0))
     scen = draw_scenarios(cfg)
     at = np.array([s.at_s for s in scen])
     m = np.array([s.mass_scale for s in scen])

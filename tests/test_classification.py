@@ -59,8 +59,8 @@ def test_more_than_three_failures_is_uncontrollable(p):
 
 def test_ppnnpn_tolerates_single_failures_differently(p):
     """Du et al.: PPNNPN differs from PNPNPN on single failures."""
-    pn = {analyze_set((i,), p, PNPNPN).classification for i in range(6)}
-    pp = [analyze_set((i,), p, PPNNPN).classification for i in range(6)]
+    pn = {analyze_set((i,), p, PNPNPN).classification for i in range(1, 7)}
+    pp = [analyze_set((i,), p, PPNNPN).classification for i in range(1, 7)]
     assert pn == {"yaw_balanced"}
     assert "full" in pp
     assert len(symmetry_classes(PPNNPN)) > len(set(symmetry_classes(PNPNPN).values()))
@@ -108,3 +108,15 @@ def test_analyze_bad_input(capsys, argv, msg):
     assert analyze_main(argv) == 2
     err = capsys.readouterr().err
     assert msg in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_analyze_set_speaks_motor_numbers(p):
+    """analyze_set takes and reports the paper's motor numbers (1..6); 0 or 7 is a named error."""
+    from hexfail_mj.analysis.motors import MotorNumberError
+
+    a = analyze_set((5, 3, 1), p)
+    assert a.failed == (1, 3, 5) and a.paper_case == 5
+    assert analyze_set((1,), p).to_json()["forced_off"] == [4]  # Case 1: motor 4 is switched off (Section 4.3.1)
+    for bad in ((0,), (7,), (2, 2)):
+        with pytest.raises(MotorNumberError):
+            analyze_set(bad, p)

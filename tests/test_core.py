@@ -8,6 +8,7 @@ import pytest
 from hexfail_mj.analysis.classification import symmetry_classes
 from hexfail_mj.analysis.controller import make_controller
 from hexfail_mj.analysis.layout import PNPNPN, PPNNPN
+from hexfail_mj.analysis.motors import rotor_indices
 from hexfail_mj.analysis.params import HexParams
 from hexfail_mj.core.paper_controller import paper_tables, rotor_command
 from hexfail_mj.core.plant import body_wrench, motors, plant_constants
@@ -20,7 +21,7 @@ def _one_set_per_class():
     reps = {}
     for s, c in sorted(symmetry_classes().items(), key=lambda kv: (len(kv[0]), kv[0])):
         reps.setdefault(c, s)
-    return [()] + list(reps.values())
+    return [()] + [rotor_indices(s) for s in reps.values()]  # 0-based, for make_controller
 
 
 def _random_state(rng, scale):

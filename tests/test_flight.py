@@ -6,6 +6,7 @@ import pytest
 
 from hexfail_mj.analysis.classification import PAPER_CASES
 from hexfail_mj.analysis.controller import make_controller
+from hexfail_mj.analysis.motors import MotorNumberError, rotor_indices
 from hexfail_mj.analysis.params import HexParams
 from hexfail_mj.analysis.simulate import PAPER_X0, simulate_nonlinear
 from hexfail_mj.results.metrics import HOLD_M, flight_metrics, verdict
@@ -24,7 +25,7 @@ def test_mujoco_matches_eom_rk4(p, case):
     is the drag and gyroscopic torque that MuJoCo holds over each 1 ms step."""
     failed = PAPER_CASES[case]
     rec = fly(FlightConfig(failed=failed, at_s=0.0, duration_s=2.0, x0=tuple(PAPER_X0), params=p, integrator="rk4"))
-    c = make_controller(failed, p, setpoint=(0, 0, -2.0, 0))
+    c = make_controller(rotor_indices(failed), p, setpoint=(0, 0, -2.0, 0))
     eom = simulate_nonlinear(c, p, PAPER_X0, 2.0, control_rate_hz=1000, rtol=1e-12, atol=1e-13)
     assert len(eom.t_s) == len(rec.t_s)
     np.testing.assert_allclose(rec.x[:, 0:3], eom.x[:, 0:3], atol=1e-7)
@@ -35,7 +36,7 @@ def test_mujoco_matches_eom_rk4(p, case):
 def test_mujoco_euler_integrator_close_to_eom(p):
     """With MuJoCo's default (semi-implicit Euler) integrator, the default here,
     the first-order error at 1 ms stays below 1 mm over 2 s of Case 3."""
-    rec = fly(FlightConfig(failed=(0, 2), at_s=0.0, duration_s=2.0, x0=tuple(PAPER_X0)))
+    rec = fly(FlightConfig(failed=(1, 3), at_s=0.0, duration_s=2.0, x0=tuple(PAPER_X0)))
     c = make_controller((0, 2), p, setpoint=(0, 0, -2.0, 0))
     eom = simulate_nonlinear(c, p, PAPER_X0, 2.0, control_rate_hz=1000, rtol=1e-10, atol=1e-12)
     err = np.abs(rec.x[:, 0:3] - eom.x[:, 0:3]).max()
@@ -97,7 +98,7 @@ def test_case7_flips(flights):
 def test_kill_is_physical(p):
     """A dead actuator produces no force whatever is commanded."""
     model = load_model(p)
-    rec = fly(FlightConfig(failed=(0,), duration_s=2.5), model=model)
+    rec = fly(FlightConfig(failed=(1,), duration_s=2.5), model=model)
     data = mujoco.MjData(model)
     data.ctrl[:] = 20.0
     mujoco.mj_forward(model, data)
@@ -108,14 +109,14 @@ def test_kill_is_physical(p):
 
 def test_detect_delay_hurts(p):
     """Before detection the healthy allocation flies on five rotors: a larger excursion."""
-    now = flight_metrics(fly(FlightConfig(failed=(0,), duration_s=5)))
-    late = flight_metrics(fly(FlightConfig(failed=(0,), duration_s=5, detect_delay_s=0.1)))
+    now = flight_metrics(fly(FlightConfig(failed=(1,), duration_s=5)))
+    late = flight_metrics(fly(FlightConfig(failed=(1,), duration_s=5, detect_delay_s=0.1)))
     assert late["max_tilt_deg"] > now["max_tilt_deg"] + 1.0
 
 
 def test_euler_and_rk4_same_verdicts():
     """The default integrator does not change a verdict (Cases 3 and 4, 10 s)."""
-    for failed in ((0, 2), (0, 1)):
+    for failed in ((1, 3), (1, 2)):
         e = fly(FlightConfig(failed=failed))
         r = fly(FlightConfig(failed=failed, integrator="rk4"))
         assert verdict(e) == verdict(r)
@@ -128,7 +129,7 @@ def test_inlined_state_equals_frames(p):
     by Controller.rotor_speeds, before and after the kill, spinning or not."""
     from hexfail_mj.analysis.controller import make_controller
 
-    rec = fly(FlightConfig(failed=(0, 2, 4), duration_s=4.0))
+    rec = fly(FlightConfig(failed=(1, 3, 5), duration_s=4.0))
     healthy = make_controller((), p, setpoint=rec.setpoint)
     failed = make_controller((0, 2, 4), p, setpoint=rec.setpoint)
     for i, c in ((500, healthy), (1999, healthy), (2000, failed), (3999, failed)):
@@ -137,7 +138,7 @@ def test_inlined_state_equals_frames(p):
 
 
 def test_determinism(p):
-    cfg = FlightConfig(failed=(0, 2, 4), duration_s=3.0)
+    cfg = FlightConfig(failed=(1, 3, 5), duration_s=3.0)
     a, b = fly(cfg), fly(cfg)
     for k, v in a.arrays().items():
         np.testing.assert_array_equal(v, b.arrays()[k], err_msg=k)
@@ -155,15 +156,15 @@ def test_rotor_inertia_needs_motor_lag():
 
 
 def test_motor_lag_slows_the_response():
-    fast = fly(FlightConfig(failed=(0,), duration_s=3.0))
-    slow = fly(FlightConfig(failed=(0,), duration_s=3.0, params=HexParams(motor_tau_s=0.05)))
+    fast = fly(FlightConfig(failed=(1,), duration_s=3.0))
+    slow = fly(FlightConfig(failed=(1,), duration_s=3.0, params=HexParams(motor_tau_s=0.05)))
     assert flight_metrics(slow)["max_tilt_deg"] > flight_metrics(fast)["max_tilt_deg"]
 
 
 def test_saturation_is_recorded():
     """Case 5 trims at 513 rad/s; with a 520 rad/s limit and the kill at the
     Section 5.1 offset the recovery transient saturates, and no rotor exceeds it."""
-    rec = fly(FlightConfig(failed=(0, 2, 4), at_s=0.0, duration_s=3.0, params=HexParams(omega_max=520.0)))
+    rec = fly(FlightConfig(failed=(1, 3, 5), at_s=0.0, duration_s=3.0, params=HexParams(omega_max=520.0)))
     assert flight_metrics(rec)["saturated_s"] > 0
     assert rec.omega.max() <= 520.0 + 1e-9
 
@@ -180,12 +181,10 @@ def test_trim_respects_rotor_limit():
     "kw,msg",
     [
         (dict(at_s=-1.0), "at_s"),
-        (dict(failed=(0,), at_s=11.0), "beyond the duration"),
+        (dict(failed=(1,), at_s=11.0), "beyond the duration"),
         (dict(integrator="rk45"), "integrator"),
         (dict(duration_s=0.0), "duration"),
         (dict(control_rate_hz=300.0), "must divide"),
-        (dict(failed=(6,)), "distinct indices"),
-        (dict(failed=(1, 1)), "distinct indices"),
     ],
 )
 def test_config_errors(kw, msg):
@@ -193,8 +192,29 @@ def test_config_errors(kw, msg):
         FlightConfig(**kw).validate()
 
 
+@pytest.mark.parametrize(
+    "failed,msg",
+    [((0,), "motor 0 does not exist"), ((7,), "motor 7 does not exist"), ((2, 2), "motor 2 given twice"),
+     ((1.0,), "integers 1..6")],
+)  # fmt: skip
+def test_motor_numbers_are_the_papers(failed, msg):
+    """FlightConfig speaks motor numbers 1..6 (Eq 12-14): 0 and 7 do not exist, a repeat is refused."""
+    with pytest.raises(MotorNumberError, match=msg):
+        FlightConfig(failed=failed)
+
+
+def test_failed_motors_are_the_numbered_ones():
+    """FlightConfig(failed=(1, 3, 5)) kills MuJoCo's actuators rotor1, rotor3 and rotor5 (the MJCF names)."""
+    model = load_model()
+    fly(FlightConfig(failed=(1, 3, 5), at_s=0.1, duration_s=0.2), model=model)
+    dead = [model.actuator(i).name for i in range(model.nu) if model.actuator_ctrlrange[i, 1] == 0.0]
+    assert dead == ["rotor1", "rotor3", "rotor5"]
+    assert FlightConfig(failed=(5, 1, 3)).failed == (1, 3, 5)
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "rotor6") >= 0
+
+
 def test_six_failed_motors_fly_and_fall():
-    rec = fly(FlightConfig(failed=tuple(range(6)), duration_s=4.0))
+    rec = fly(FlightConfig(failed=tuple(range(1, 7)), duration_s=4.0))
     assert rec.end_reason == "ground_contact" and verdict(rec) == "lost"
 
 
@@ -203,6 +223,6 @@ def test_ppnnpn_recovers_a_single_failure():
     "full"); MuJoCo flies it back to its point and heading."""
     from hexfail_mj.analysis.layout import PPNNPN
 
-    rec = fly(FlightConfig(failed=(0,), layout=PPNNPN, duration_s=8.0))
+    rec = fly(FlightConfig(failed=(1,), layout=PPNNPN, duration_s=8.0))
     assert verdict(rec) == "recovered"
     assert flight_metrics(rec)["final_position_error_m"] < 0.01

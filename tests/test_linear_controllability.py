@@ -5,7 +5,7 @@ import pytest
 import scipy.linalg
 
 from hexfail_mj.analysis.allocation import allocate
-from hexfail_mj.analysis.classification import PAPER_CASES
+from hexfail_mj.analysis.classification import PAPER_CASES as CASE_MOTORS
 from hexfail_mj.analysis.controllability import (
     controllability_matrix,
     controllable_initial_condition,
@@ -20,8 +20,12 @@ from hexfail_mj.analysis.dynamics import eom, omega_R
 from hexfail_mj.analysis.layout import PNPNPN
 from hexfail_mj.analysis.linear_model import input_matrix, state_matrix
 from hexfail_mj.analysis.lqr import PAPER_Q, PAPER_R, NotStabilizableError, design_lqr
+from hexfail_mj.analysis.motors import rotor_indices
 from hexfail_mj.analysis.params import HexParams
 from hexfail_mj.analysis.trim import find_trim
+
+#: The paper's cases as 0-based rotor indices, for the internals (trim, allocation, controller).
+PAPER_CASES = {k: rotor_indices(v) for k, v in CASE_MOTORS.items()}
 
 
 def e(i):

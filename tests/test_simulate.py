@@ -3,11 +3,15 @@
 import numpy as np
 import pytest
 
-from hexfail_mj.analysis.classification import PAPER_CASES
+from hexfail_mj.analysis.classification import PAPER_CASES as CASE_MOTORS
 from hexfail_mj.analysis.controller import make_controller
+from hexfail_mj.analysis.motors import rotor_indices
 from hexfail_mj.analysis.simulate import PAPER_X0, simulate_linear, simulate_nonlinear
 from hexfail_mj.reproduce import main as reproduce_main
 from hexfail_mj.reproduce import run_scenario
+
+#: The paper's cases as 0-based rotor indices, for the internals (trim, allocation, controller).
+PAPER_CASES = {k: rotor_indices(v) for k, v in CASE_MOTORS.items()}
 
 
 def test_section51_initial_offset():
@@ -37,7 +41,7 @@ def test_case2_linear_psi_constant_others_converge(p):
 
 def test_case1_controllable_ic_converges_including_psi(p):
     """Section 5.3.2 (Figure 12): from the controllable initial condition psi converges too."""
-    rec, _ = run_scenario(PAPER_CASES[1], "linear", True, 15.0, p)
+    rec, _ = run_scenario(CASE_MOTORS[1], "linear", True, 15.0, p)
     assert np.abs(rec.x[-1]).max() < 1e-4
 
 
@@ -51,7 +55,7 @@ def test_case3_linear_r_constant_psi_diverges(p):
 
 def test_case4_linear_diverges(p):
     """Section 5.5 (Figure 18): all states diverge."""
-    rec, _ = run_scenario(PAPER_CASES[4], "linear", False, 10.0, p)
+    rec, _ = run_scenario(CASE_MOTORS[4], "linear", False, 10.0, p)
     assert np.linalg.norm(rec.x[-1, 0:3]) > 1.0
 
 

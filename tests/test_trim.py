@@ -7,9 +7,13 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from hexfail_mj.analysis.classification import PAPER_CASES
+from hexfail_mj.analysis.classification import PAPER_CASES as CASE_MOTORS
 from hexfail_mj.analysis.layout import PNPNPN
+from hexfail_mj.analysis.motors import rotor_indices
 from hexfail_mj.analysis.trim import NoHoverTrimError, find_trim
+
+#: The paper's cases as 0-based rotor indices, for the internals (trim, allocation, controller).
+PAPER_CASES = {k: rotor_indices(v) for k, v in CASE_MOTORS.items()}
 
 
 def omega_of(p, n):

@@ -17,7 +17,7 @@ def read_frames(path):
 
 @pytest.fixture(scope="module")
 def video(tmp_path_factory):
-    rec = fly(FlightConfig(failed=(0, 2, 4), at_s=0.5, duration_s=1.5))
+    rec = fly(FlightConfig(failed=(1, 3, 5), at_s=0.5, duration_s=1.5))
     path = tmp_path_factory.mktemp("v") / "case5.mp4"
     info = render_video(rec, path, width=160, height=120, fps=10, verdict_text="yaw_sacrificed")
     return rec, path, info

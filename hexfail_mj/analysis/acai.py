@@ -106,6 +106,7 @@ from functools import lru_cache
 import numpy as np
 
 from .layout import PNPNPN, RotorLayout
+from .motors import MotorNumberError, rotor_indices
 from .params import HexParams
 
 __all__ = [
@@ -136,29 +137,13 @@ BOUNDARY_RTOL = 1e-12
 _COEF_TOL = 1e-9
 
 
-class MotorNumberError(ValueError):
-    """A motor number outside 1..n (motors are numbered from 1, as in the paper)."""
-
-
-def _failed_indices(failed: Iterable[int], n: int) -> tuple[int, ...]:
-    """1-based motor numbers -> sorted 0-based indices, validated."""
-    out = set()
-    for k in failed:
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
-            raise MotorNumberError(f"motor numbers are integers 1..{n}, got {k!r}")
-        if not 1 <= k <= n:
-            raise MotorNumberError(f"motor {k} does not exist (motors are 1..{n})")
-        out.add(int(k) - 1)
-    return tuple(sorted(out))
-
-
 def _effectiveness(failed: Iterable[int], effectiveness, n: int) -> np.ndarray:
     eta = np.ones(n) if effectiveness is None else np.array(effectiveness, dtype=float)
     if eta.shape != (n,):
         raise ValueError(f"effectiveness needs one value per rotor ({n}), got shape {eta.shape}")
     if not np.all(np.isfinite(eta)) or np.any(eta < 0) or np.any(eta > 1):
         raise ValueError(f"effectiveness values must lie in [0, 1], got {eta.tolist()}")
-    eta[list(_failed_indices(failed, n))] = 0.0
+    eta[list(rotor_indices(failed, n))] = 0.0
     return eta
 
 

@@ -31,6 +31,7 @@ from .allocation import NoAllocationError, allocate
 from .controllability import ctrb_rank, uncontrollable_modes
 from .layout import PNPNPN, RotorLayout
 from .linear_model import input_matrix, state_matrix
+from .motors import motor_numbers, rotor_indices
 from .params import HexParams
 from .trim import NoHoverTrimError, find_trim
 
@@ -47,24 +48,24 @@ __all__ = [
 
 CLASSES = ("full", "yaw_balanced", "yaw_spinning", "uncontrollable")
 
-#: The paper's representative sets (0-based): Case 0 healthy, 1 motor 1,
+#: The paper's representative sets, as motor numbers: Case 0 healthy, 1 motor 1,
 #: 2 motors 1+4, 3 motors 1+3, 4 motors 1+2, 5 motors 1+3+5, 6 motors
 #: 1+2+4, 7 motors 1+2+3 (Sections 4.2-4.7, Figure 5).
 PAPER_CASES = {
     0: (),
-    1: (0,),
-    2: (0, 3),
-    3: (0, 2),
-    4: (0, 1),
-    5: (0, 2, 4),
-    6: (0, 1, 3),
-    7: (0, 1, 2),
+    1: (1,),
+    2: (1, 4),
+    3: (1, 3),
+    4: (1, 2),
+    5: (1, 3, 5),
+    6: (1, 2, 4),
+    7: (1, 2, 3),
 }
 
 
 @dataclasses.dataclass(frozen=True)
 class SetAnalysis:
-    """The analysis of one failure set (0-based rotors inside)."""
+    """The analysis of one failure set: motor numbers (``failed``, ``forced_off``) 1..n."""
 
     failed: tuple[int, ...]
     classification: str
@@ -86,11 +87,11 @@ class SetAnalysis:
     def to_json(self) -> dict:
         """The JSON shape of ``analyze --json`` (motors 1-based, speeds in rad/s)."""
         return {
-            "failed": [i + 1 for i in self.failed],
+            "failed": list(self.failed),
             "trim_rad_s": [float(v) for v in self.omega_rad_s],
             "yaw": self.yaw,
             "residual_yaw_torque_nm": float(self.residual_yaw_torque_nm),
-            "forced_off": [i + 1 for i in self.forced_off],
+            "forced_off": list(self.forced_off),
             "rank_wk": self.rank_wk,
             "allocation": self.allocation,
             "ctrb_rank": self.ctrb_rank,
@@ -103,13 +104,13 @@ class SetAnalysis:
 
 
 def all_failure_sets(n: int = 6) -> list[tuple[int, ...]]:
-    """The 2^n - 1 non-empty failure sets, by size then lexicographically."""
-    return [c for k in range(1, n + 1) for c in itertools.combinations(range(n), k)]
+    """The 2^n - 1 non-empty failure sets (motor numbers), by size then lexicographically."""
+    return [c for k in range(1, n + 1) for c in itertools.combinations(range(1, n + 1), k)]
 
 
 @lru_cache(maxsize=8)
 def symmetry_classes(layout: RotorLayout = PNPNPN) -> dict[tuple[int, ...], int]:
-    """Symmetry class number of every failure set, the empty set included (class 0)."""
+    """Symmetry class number of every failure set (motor numbers), the empty set included (class 0)."""
     images = layout.images()
     n = layout.n_rotors
     classes: dict[tuple[int, ...], int] = {(): 0}
@@ -118,7 +119,7 @@ def symmetry_classes(layout: RotorLayout = PNPNPN) -> dict[tuple[int, ...], int]
         if s in classes:
             continue
         for perm, _ in images:
-            classes[tuple(sorted(perm[i] for i in s))] = next_id
+            classes[tuple(sorted(perm[i - 1] + 1 for i in s))] = next_id
         next_id += 1
     return classes
 
@@ -144,15 +145,22 @@ def analyze_set(
     yaw_policy: str = "release",
     subspace: bool = True,
 ) -> SetAnalysis:
-    """Full analysis of one failure set (0-based rotors)."""
+    """Full analysis of one failure set, given as motor numbers 1..n.
+
+    Raises
+    ------
+    MotorNumberError
+        A motor number outside 1..n, or one given twice.
+    """
     p = p or HexParams()
-    failed = tuple(sorted(set(int(i) for i in failed)))
     n = layout.n_rotors
+    rotors = rotor_indices(failed, n)
+    failed = motor_numbers(rotors)
     sym = symmetry_classes(layout)[failed]
     case = paper_case_of(failed, layout)
     common = dict(failed=failed, symmetry_class=sym, paper_case=case)
     try:
-        trim = find_trim(failed, p, layout)
+        trim = find_trim(rotors, p, layout)
     except NoHoverTrimError:
         return SetAnalysis(
             classification="uncontrollable",
@@ -164,7 +172,7 @@ def analyze_set(
         yaw=trim.yaw,
         omega_rad_s=trim.omega,
         residual_yaw_torque_nm=trim.residual_yaw_torque,
-        forced_off=trim.forced_off,
+        forced_off=motor_numbers(trim.forced_off),
     )
     try:
         alloc = allocate(trim, p, layout, yaw_policy=yaw_policy)
@@ -172,7 +180,7 @@ def analyze_set(
         from .transformation import authority_rank, authority_scale, linear_transformation
         from .trim import failure_mask
 
-        Wk = linear_transformation(trim.omega_r, failure_mask(failed, n), p, layout)
+        Wk = linear_transformation(trim.omega_r, failure_mask(rotors, n), p, layout)
         spinning = ",".join(str(i + 1) for i in np.flatnonzero(trim.active))
         return SetAnalysis(
             classification="uncontrollable",

@@ -38,7 +38,7 @@ def write_log(rec, path: str | Path) -> Path:
                     f,
                     **rec.arrays(),
                     events=events,
-                    failed=np.array(rec.config.failed, dtype=int) + 1,
+                    failed=np.array(rec.config.failed, dtype=int),
                     at_s=rec.config.at_s,
                     end_reason=rec.end_reason,
                 )

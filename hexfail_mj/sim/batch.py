@@ -24,6 +24,7 @@ from mujoco.batch import Batch
 from ..analysis.controller import make_controller
 from ..analysis.layout import PNPNPN
 from ..analysis.lqr import design_lqr
+from ..analysis.motors import rotor_indices
 from ..analysis.params import HexParams
 from ..core.jit import announce_compile
 from ..core.loops import batch_control
@@ -40,7 +41,8 @@ __all__ = ["Scenario", "BatchResult", "run_batch"]
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """One run: failure set (0-based), kill time, initial offset, plant scaling, body torque (FRD)."""
+    """One run: failed motors (numbers 1..6), kill time [s], initial offset (paper state about the
+    hover), plant mass and inertia scaling, constant body torque (FRD) [N m]."""
 
     failed: tuple[int, ...]
     at_s: float
@@ -111,12 +113,12 @@ def run_batch(
     for s in scenarios:
         if s.failed and s.failed not in config_of:
             config_of[s.failed] = len(configs)
-            configs.append(make_controller(s.failed, p, K=K, setpoint=setpoint, best_effort=True))
+            configs.append(make_controller(rotor_indices(s.failed), p, K=K, setpoint=setpoint, best_effort=True))
     tab = paper_tables(configs)
     pl = plant_constants(p, PNPNPN, dt, 1)
     kill = [int(round(s.at_s / dt)) for s in scenarios]
     events = [
-        failure_events(s.failed, k, k + int(round(detect_delay_s / dt)), config_of.get(s.failed, 0))
+        failure_events(rotor_indices(s.failed), k, k + int(round(detect_delay_s / dt)), config_of.get(s.failed, 0))
         for s, k in zip(scenarios, kill, strict=True)
     ]
     runs = new_runs(events, configs[0].omega_r_bar ** 2, pl.spin, [s.torque_nm for s in scenarios])

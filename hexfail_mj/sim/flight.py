@@ -32,6 +32,7 @@ import numpy as np
 from ..analysis.controller import Controller, make_controller
 from ..analysis.layout import PNPNPN, RotorLayout
 from ..analysis.lqr import design_lqr
+from ..analysis.motors import motor_numbers, rotor_indices
 from ..analysis.params import HexParams
 from ..core.jit import announce_compile
 from ..core.loops import fly_loop
@@ -61,7 +62,8 @@ class FlightConfig:
     Attributes
     ----------
     failed : tuple of int
-        0-based rotors to kill.
+        Motors to kill, numbered 1..6 as in the paper (Eq 12-14); stored
+        sorted. :attr:`rotor_indices` gives them 0-based, for arrays.
     at_s : float
         Kill time [s] after the start of a healthy hover.
     duration_s : float
@@ -105,9 +107,16 @@ class FlightConfig:
     integrator: str = "euler"
     disturbance_torque_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "failed", motor_numbers(rotor_indices(self.failed, self.layout.n_rotors)))
+
+    @property
+    def rotor_indices(self) -> tuple[int, ...]:
+        """The failed motors as 0-based rotor indices (for arrays)."""
+        return tuple(i - 1 for i in self.failed)
+
     def validate(self) -> None:
         """Raise :class:`FlightConfigError` with a one-line reason."""
-        n = self.layout.n_rotors
         for name in ("at_s", "duration_s", "detect_delay_s", "altitude_m", "control_rate_hz", "timestep_s"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
@@ -125,8 +134,6 @@ class FlightConfig:
             raise FlightConfigError(
                 f"control rate {self.control_rate_hz:g} Hz must divide the physics rate {1 / self.timestep_s:g} Hz"
             )
-        if len(set(self.failed)) != len(self.failed) or any(not 0 <= i < n for i in self.failed):
-            raise FlightConfigError(f"failed rotors must be distinct indices 0..{n - 1}")
         if self.integrator not in INTEGRATORS:
             raise FlightConfigError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
         if len(self.disturbance_torque_nm) != 3 or not all(math.isfinite(v) for v in self.disturbance_torque_nm):
@@ -202,7 +209,9 @@ def _controllers(cfg: FlightConfig, K: np.ndarray) -> tuple[Controller, Controll
     healthy = make_controller((), p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame)
     if not cfg.failed:
         return healthy, healthy
-    failed = make_controller(cfg.failed, p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame, best_effort=True)
+    failed = make_controller(
+        cfg.rotor_indices, p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame, best_effort=True
+    )
     return healthy, failed
 
 
@@ -259,7 +268,10 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     switch_step = int(round((cfg.at_s + cfg.detect_delay_s) / dt))
     pl = plant_constants(p, layout, dt, every)
     runs = new_runs(
-        [failure_events(cfg.failed, kill_step, switch_step)], healthy.omega_r_bar**2, pl.spin, cfg.disturbance_torque_nm
+        [failure_events(cfg.rotor_indices, kill_step, switch_step)],
+        healthy.omega_r_bar**2,
+        pl.spin,
+        cfg.disturbance_torque_nm,
     )
     body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hexacopter")
     S = n_steps // every + 2
@@ -282,7 +294,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
         t_s[-1] = data.time
     events = []
     if cfg.failed and kill_step <= steps:
-        events.append((kill_step * dt, "kill", ",".join(str(i + 1) for i in cfg.failed)))
+        events.append((kill_step * dt, "kill", ",".join(str(i) for i in cfg.failed)))
     if cfg.failed and switch_step <= steps:
         events.append((switch_step * dt, "switch", f"{failure.trim.yaw} trim, {failure.allocation.kind}"))
     if reason:
