@@ -311,19 +311,19 @@ def _main(argv) -> int:
         "detect_delay_s": cfg.detect_delay_s,
         "torque_spread_nm": cfg.torque_spread_nm,
         "wall_s": wall,
-        "sim_s_per_wall_s": len(res.metrics) * cfg.duration_s / wall if wall > 0 and not interrupted else None,
+        "sim_s_per_wall_s": res.simulated_s / wall if wall > 0 else None,
         "interrupted": interrupted,
     }
     _write_atomic(out / "campaign.json", json.dumps(summary, indent=1) + "\n")
     _write_atomic(out / "campaign.csv", _csv(rows))
-    from .results.metrics import metrics_dict, verdict_of
+    from .results.metrics import verdict_of
 
-    run_lines = ["failed,at_s,mass_scale,end_reason,verdict," + ",".join(metrics_dict(*[0] * 8))]
+    run_lines = ["failed,at_s,mass_scale,end_reason,verdict," + ",".join(metrics[0] if metrics else [])]
     for s, m, r in zip(scenarios, metrics, reasons, strict=True):
         run_lines.append(
             ",".join(
                 [format_set(s.failed).replace(",", "-"), f"{s.at_s:.3f}", f"{s.mass_scale:.4f}", r, verdict_of(m, r)]
-                + [f"{v:.6g}" for v in m.values()]
+                + [f"{float(v):.6g}" for v in m.values()]
             )
         )
     _write_atomic(out / "runs.csv", "\n".join(run_lines) + "\n")
@@ -334,9 +334,10 @@ def _main(argv) -> int:
     else:
         print(_table(rows))
         rate = summary["sim_s_per_wall_s"] or 0.0
+        flown = f"{len(keep)} runs of {len(res.reasons)} kept (interrupted)" if interrupted else f"{len(keep)} runs"
         print(
-            f"{len(res.metrics)} runs x {cfg.duration_s:g} s in {wall:.1f} s wall "
-            f"({rate:.0f} sim-s per wall-s); results in {out}"
+            f"{flown} x {cfg.duration_s:g} s in {wall:.1f} s wall "
+            f"({res.simulated_s:.0f} sim-s flown, {rate:.0f} sim-s per wall-s); results in {out}"
         )
     return 130 if interrupted else 0
 

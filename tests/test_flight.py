@@ -180,16 +180,68 @@ def test_trim_respects_rotor_limit():
 @pytest.mark.parametrize(
     "kw,msg",
     [
-        (dict(at_s=-1.0), "at_s"),
-        (dict(failed=(1,), at_s=11.0), "beyond the duration"),
-        (dict(integrator="rk45"), "integrator"),
-        (dict(duration_s=0.0), "duration"),
-        (dict(control_rate_hz=300.0), "must divide"),
+        (dict(at_s=-1.0), "at_s=-1.0: must be a finite number >= 0"),
+        (dict(failed=(1,), at_s=11.0), "at_s=11.0: the kill must lie within the flight: 0 <= at_s < 10 s"),
+        (dict(integrator="rk45"), "integrator='rk45': must be one of euler, rk4"),
+        (dict(duration_s=0.0), "duration_s=0.0: must be a finite number > 0"),
+        (dict(duration_s=float("nan")), "duration_s=nan: must be a finite number > 0"),
+        (dict(control_rate_hz=300.0), "control_rate_hz=300.0: must divide the physics rate 1000 Hz"),
+        (dict(control_rate_hz=250.0), "control_rate_hz=250.0: the sampled loop of the paper's LQR is unstable below "
+         "about 320 Hz; the slowest stable rate dividing 1000 Hz is 333.3 Hz"),
+        (dict(record_rate_hz=300.0), "record_rate_hz=300.0: must divide the control rate 1000 Hz"),
+        (dict(altitude_m=0.21), "altitude_m=0.21: must be above 0.256 m: below that, the start state"),
+        # 1e9 + 2 samples x (pose 7 + velocity 6 + three rotor series 3 x 6 + paper state 12 floats, 1 flag byte)
+        (dict(duration_s=1e6, max_record_bytes=2**30), f"duration_s=1000000.0: the record would need "
+         f"{(10**9 + 2) * (8 * (7 + 6 + 18 + 12) + 1) / 2**30:.3g} GiB, over the limit of 1 GiB (max_record_bytes); "
+         "record less often (record_rate_hz) or fly shorter"),
     ],
-)
+)  # fmt: skip
 def test_config_errors(kw, msg):
-    with pytest.raises(FlightConfigError, match=msg):
+    """One message per field, naming it, its value and its real range."""
+    with pytest.raises(FlightConfigError) as e:
         FlightConfig(**kw).validate()
+    assert str(e.value).startswith(msg)
+
+
+def test_defaults_that_do_not_apply_are_not_checked():
+    """A healthy flight shorter than the default kill time (2 s) flies, measured from the start."""
+    cfg = FlightConfig(duration_s=1.0)
+    cfg.validate()
+    assert cfg.reference_s == 0.0 and verdict(fly(cfg)) == "recovered"
+
+
+def test_sampled_loop_stability_matches_mujoco():
+    """The ZOH analysis (analysis.sampling) says 333 Hz is stable and 250 Hz is not; MuJoCo agrees."""
+    from hexfail_mj.analysis.lqr import design_lqr
+    from hexfail_mj.analysis.sampling import sampled_spectral_radius
+
+    K = design_lqr(p=HexParams()).K
+    assert sampled_spectral_radius(K, HexParams(), 1000 / 3) < 1 < sampled_spectral_radius(K, HexParams(), 250)
+    assert verdict(fly(FlightConfig(control_rate_hz=1000 / 3, duration_s=4.0))) == "recovered"
+    unstable = FlightConfig(control_rate_hz=250.0, duration_s=4.0)
+    object.__setattr__(unstable, "validate", lambda: None)  # fly it anyway, to show why it is refused
+    assert fly(unstable).end_reason == "attitude_lost"
+
+
+def test_record_rate_keeps_the_metrics():
+    """Recording at 50 Hz keeps 1 sample in 20; the metrics, reduced at the control rate in the loop, are the same."""
+    full = fly(FlightConfig(failed=(1, 3, 5), duration_s=4.0))
+    thin = fly(FlightConfig(failed=(1, 3, 5), duration_s=4.0, record_rate_hz=50.0))
+    assert len(thin.t_s) == 201 and thin.t_s[1] == pytest.approx(0.02)
+    np.testing.assert_array_equal(thin.x, full.x[::20])
+    assert flight_metrics(thin) == flight_metrics(full)
+
+
+def test_loop_reduction_equals_the_record_reduced():
+    """The metrics the loop reduced equal the record reduced afterwards (core.reduce.reduce_samples)."""
+    from hexfail_mj.core.reduce import new_accumulators, reduce_samples, reduction_windows
+
+    rec = fly(FlightConfig(failed=(1, 3), duration_s=5.0))
+    after = rec.t_s >= rec.config.reference_s - 1e-9
+    acc = new_accumulators(1)[0]
+    reduce_samples(rec.t_s[after], np.ascontiguousarray(rec.x[after]), np.ascontiguousarray(rec.omega[after]),
+                   rec.saturated[after], rec.setpoint, *reduction_windows(2.0, 5.0), acc)  # fmt: skip
+    np.testing.assert_allclose(acc, rec.acc, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize(

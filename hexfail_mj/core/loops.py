@@ -5,9 +5,15 @@ libmujoco's ``mj_step`` (or ``mj_step2``/``mj_step1``, so that the
 kinematics and sensors read at the next control step describe the new
 state); :func:`batch_control` runs the control step of every live run of a
 ``mujoco.batch.Batch`` between two ``Batch.step`` calls, without the GIL.
+Both fold every control sample from the reference time on into the run's
+metrics (:func:`~hexfail_mj.core.reduce.accumulate`).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
 
 from .jit import kernel
 from .libmujoco import mj_forward, mj_step, mj_step1, mj_step2
@@ -15,39 +21,81 @@ from .reduce import accumulate
 from .state import paper_state, rotation
 from .step import control_step, end_reason, plant_step
 
-__all__ = ["fly_loop", "batch_control"]
+__all__ = ["Measure", "Record", "fly_loop", "batch_control"]
+
+
+class Measure(NamedTuple):
+    """What each run measures (rows are runs).
+
+    count_from (N,): the step from which control samples count (the kill);
+    tail_start_s, growth_ref_s (N,): see :func:`~hexfail_mj.core.reduce.reduction_windows`;
+    acc (N, ACC_SIZE): the accumulators; setpoint (4,): the hover (NED, heading).
+    """
+
+    count_from: np.ndarray
+    tail_start_s: np.ndarray
+    growth_ref_s: np.ndarray
+    acc: np.ndarray
+    setpoint: np.ndarray
+
+
+class Record(NamedTuple):
+    """A single flight's record, one row every ``every`` physics steps (a multiple of the control decimation).
+
+    q (S, 7), v (S, 6): MuJoCo's free-joint pose and velocity; wr, cmd, omega (S, n):
+    unclipped Omega_r, commanded and produced rotor speeds; sat (S,): clipped command.
+    """
+
+    every: int
+    q: np.ndarray
+    v: np.ndarray
+    wr: np.ndarray
+    cmd: np.ndarray
+    omega: np.ndarray
+    sat: np.ndarray
 
 
 @kernel
-def record(j, runs, qpos, qvel, rec_q, rec_v, rec_wr, rec_cmd, rec_omega, rec_sat):
+def measure(i, k, dt, runs, me, cos_tilt):
+    """Fold run i's sample at step k into its metrics, from its reference step on."""
+    if k >= me.count_from[i]:
+        accumulate(me.acc[i], k * dt, runs.x[i], cos_tilt, runs.omega[i], runs.saturated[i], me.setpoint,
+                   me.tail_start_s[i], me.growth_ref_s[i])  # fmt: skip
+
+
+@kernel
+def record(j, runs, qpos, qvel, rec):
     """Row j of a single flight's record: MuJoCo's pose and velocity, and run 0's sample."""
     for a in range(7):
-        rec_q[j, a] = qpos[a]
+        rec.q[j, a] = qpos[a]
     for a in range(6):
-        rec_v[j, a] = qvel[a]
-    for a in range(rec_wr.shape[1]):
-        rec_wr[j, a] = runs.wr[0, a]
-        rec_cmd[j, a] = runs.omega_cmd[0, a]
-        rec_omega[j, a] = runs.omega[0, a]
-    rec_sat[j] = runs.saturated[0]
+        rec.v[j, a] = qvel[a]
+    for a in range(rec.wr.shape[1]):
+        rec.wr[j, a] = runs.wr[0, a]
+        rec.cmd[j, a] = runs.omega_cmd[0, a]
+        rec.omega[j, a] = runs.omega[0, a]
+    rec.sat[j] = runs.saturated[0]
 
 
 @kernel
-def fly_loop(m, d, split, n_steps, tab, pl, runs, qpos, qvel, ctrl, xfrc, ctrlrange, act, sensordata,
-             contact_sensors, rec_q, rec_v, rec_wr, rec_cmd, rec_omega, rec_sat):  # fmt: skip
-    """Fly run 0 for n_steps physics steps; record every control sample.
+def fly_loop(m, d, split, n_steps, tab, pl, runs, me, rec, qpos, qvel, ctrl, xfrc, ctrlrange, act, sensordata,
+             contact_sensors):  # fmt: skip
+    """Fly run 0 for n_steps physics steps, measuring every control sample, recording every ``rec.every`` steps.
 
     m, d : addresses of the MjModel and MjData; qpos ... sensordata: numpy
     views of their arrays (xfrc: the body's row of xfrc_applied). Returns
-    (samples recorded, end reason, steps taken); a flight that ends early
-    records one last sample at its end.
+    (rows recorded, end reason, steps taken); a flight that ends early
+    records and measures one last sample at its end.
     """
     mj_forward(m, d)
     j = 0
+    dt = pl.dt
     for k in range(n_steps + 1):
         if control_step(0, k, tab, pl, runs, qpos, qvel, ctrlrange, act):
-            record(j, runs, qpos, qvel, rec_q, rec_v, rec_wr, rec_cmd, rec_omega, rec_sat)
-            j += 1
+            measure(0, k, dt, runs, me, runs.R[0, 2, 2])
+            if k % rec.every == 0:
+                record(j, runs, qpos, qvel, rec)
+                j += 1
         if k == n_steps:
             break
         plant_step(0, pl, runs, qvel, ctrl, xfrc, act)
@@ -58,21 +106,23 @@ def fly_loop(m, d, split, n_steps, tab, pl, runs, qpos, qvel, ctrl, xfrc, ctrlra
             mj_step(m, d)
         reason = end_reason(qpos, sensordata, contact_sensors)
         if reason != 0:  # one last sample, at the end
-            record(j, runs, qpos, qvel, rec_q, rec_v, rec_wr, rec_cmd, rec_omega, rec_sat)
+            rotation(qpos, runs.R[0])
+            paper_state(qpos, qvel, runs.R[0], runs.x[0])
+            measure(0, k + 1, dt, runs, me, runs.R[0, 2, 2])
+            record(j, runs, qpos, qvel, rec)
             return j + 1, reason, k + 1
     return j, 0, n_steps
 
 
 @kernel
-def batch_control(k, n_steps, tab, pl, runs, qpos, qvel, ctrl, xfrc, ctrlrange, act, sensordata,
-                  contact_sensors, done, reason, count_from, acc):  # fmt: skip
+def batch_control(k, n_steps, tab, pl, runs, me, qpos, qvel, ctrl, xfrc, ctrlrange, act, sensordata,
+                  contact_sensors, done, reason):  # fmt: skip
     """Step k of every live run of a Batch, before ``Batch.step``.
 
     First the end of the previous step (ground contact, attitude lost: the
-    run is done and its final state counted), then the control step, the
-    metrics of the sample (from step ``count_from[i]`` on) and the plant
-    terms. Arrays are the Batch's bound fields (rows are runs). Returns how
-    many runs ended at this step.
+    run is done and its final state measured), then the control step, the
+    metrics of the sample and the plant terms. Arrays are the Batch's bound
+    fields (rows are runs). Returns how many runs ended at this step.
     """
     ended = 0
     for i in range(runs.x.shape[0]):
@@ -84,13 +134,12 @@ def batch_control(k, n_steps, tab, pl, runs, qpos, qvel, ctrl, xfrc, ctrlrange, 
                 done[i] = True
                 reason[i] = r
                 ended += 1
-                if k >= count_from[i]:
-                    rotation(qpos[i], runs.R[i])
-                    paper_state(qpos[i], qvel[i], runs.R[i], runs.x[i])
-                    accumulate(acc[i], runs.x[i], runs.R[i, 2, 2], runs.omega[i], runs.saturated[i], tab.setpoint)
+                rotation(qpos[i], runs.R[i])
+                paper_state(qpos[i], qvel[i], runs.R[i], runs.x[i])
+                measure(i, k, pl.dt, runs, me, runs.R[i, 2, 2])
                 continue
-        if control_step(i, k, tab, pl, runs, qpos[i], qvel[i], ctrlrange[i], act) and k >= count_from[i]:
-            accumulate(acc[i], runs.x[i], runs.R[i, 2, 2], runs.omega[i], runs.saturated[i], tab.setpoint)
+        if control_step(i, k, tab, pl, runs, qpos[i], qvel[i], ctrlrange[i], act):
+            measure(i, k, pl.dt, runs, me, runs.R[i, 2, 2])
         if k == n_steps:
             done[i] = True
             continue

@@ -1,21 +1,27 @@
-"""Metrics and the flight verdict, computed from a :class:`FlightRecord`.
+"""Metrics and the flight verdict of a :class:`~hexfail_mj.sim.flight.FlightRecord` or a campaign run.
 
-Verdicts (thresholds justified below, not tuned to any case):
+Every flight is measured over the same window: from its reference time (the
+kill time; a healthy flight has one too) to its end, at the control rate,
+with the compiled reductions of :mod:`hexfail_mj.core.reduce`. The state at
+the kill is the reference: ``max_position_error_m`` is the deviation the
+failure caused, not the start offset still decaying; that offset is
+reported apart (``kill_position_error_m``). A verdict holds for the flight's
+duration only (``horizon_s``): the paper's model has no yaw damping, so a
+yaw-released vehicle spins up without limit (``yaw_rate_growing``).
 
-* ``"lost"``: the flight ended on the ground or upside down, or the vehicle
-  did not hold its hover point: final position error above
-  :data:`HOLD_M` or any error above :data:`LOST_M` after the kill.
-* ``"recovered"``: position held and heading held: |final yaw rate| at most
-  :data:`YAW_RATE_HELD` and the final heading within :data:`HEADING_HELD`
-  of the setpoint.
-* ``"yaw_sacrificed"``: position held, heading not (spinning or drifting).
+Verdicts (thresholds justified in docs/method.md, "verdicts", not tuned to any case):
 
-HOLD_M = 0.25 m is half the arm length l: a hover that ends farther away than
-that from its point has not recovered it. LOST_M = 2 m (four arm lengths) is
-the excursion beyond which no hover-recovery claim makes sense. The heading is
-"held" when it is within 3 degrees and turns slower than 0.05 rad/s (one turn
-in two minutes); an uncontrolled yaw (Cases 1/2) drifts and a yaw-released one
-(Cases 3/5) spins far past both.
+========================  ==============================================================
+``"lost"``                the flight ended on the floor or upside down, or it did not hold
+                          its hover point: final position error above :data:`HOLD_M`
+                          (0.25 m, half an arm) or a deviation above :data:`LOST_M` (2 m)
+``"recovered"``           position held, and heading held: final |yaw rate| at most
+                          :data:`YAW_RATE_HELD` (0.05 rad/s), the heading within
+                          :data:`HEADING_HELD` (3 deg) of the setpoint over the whole
+                          tail (the last quarter of the window) and settled there: it
+                          moved at most :data:`HEADING_SETTLED` (1 deg) across the tail
+``"yaw_sacrificed"``      position held, heading not: spinning, drifting, or off
+========================  ==============================================================
 """
 
 from __future__ import annotations
@@ -24,14 +30,13 @@ import math
 
 import numpy as np
 
-from ..core.reduce import new_accumulators, reduce_samples
+from ..core import reduce as r
 from ..sim.flight import FlightRecord
 
 __all__ = [
     "flight_metrics",
     "verdict",
     "verdict_of",
-    "metrics_dict",
     "metrics_from_accumulators",
     "position_error",
     "speed",
@@ -42,6 +47,8 @@ __all__ = [
     "LOST_M",
     "YAW_RATE_HELD",
     "HEADING_HELD",
+    "HEADING_SETTLED",
+    "YAW_GROWTH_RAD_S",
 ]
 
 VERDICTS = ("recovered", "yaw_sacrificed", "lost")
@@ -49,6 +56,9 @@ HOLD_M = 0.25
 LOST_M = 2.0
 YAW_RATE_HELD = 0.05
 HEADING_HELD = math.radians(3.0)
+HEADING_SETTLED = math.radians(1.0)
+#: |r| must have grown by more than this over the last second to count as still spinning up [rad/s].
+YAW_GROWTH_RAD_S = 0.01
 
 
 def position_error(x: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
@@ -73,64 +83,62 @@ def speed(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sum(x[..., 6:9] * x[..., 6:9], axis=-1))
 
 
-def metrics_dict(
-    max_err, final_err, max_tilt, final_r, final_heading, peak, saturated_s, final_speed=0.0
-) -> dict[str, float]:
-    """The metrics of one flight, by name (what fly --json prints)."""
+def metrics_from_accumulators(acc: np.ndarray, setpoint, period_s: float, horizon_s: float) -> dict:
+    """The metrics of one flight from its reductions (a row of :mod:`hexfail_mj.core.reduce`).
+
+    Keys (SI units): ``max_position_error_m`` (deviation from the state at the
+    kill), ``final_position_error_m`` (from the setpoint), ``final_speed_m_s``,
+    ``max_tilt_deg``, ``final_yaw_rate_rad_s``, ``max_yaw_rate_rad_s``,
+    ``yaw_rate_growing``, ``final_heading_error_rad``,
+    ``tail_heading_error_rad`` (max over the tail), ``tail_heading_change_rad``,
+    ``peak_rotor_speed_rad_s``, ``saturated_s``, the reference state's
+    ``kill_position_error_m``, ``kill_tilt_deg``, ``kill_yaw_rate_rad_s``, and
+    ``horizon_s`` (how long the verdict was tested for).
+    """
+    ref = acc[r.REF_X : r.REF_X + 12]
+    last = acc[r.LAST_X : r.LAST_X + 12]
+    r_end, r_ref = float(last[11]), float(acc[r.R_GROWTH_REF])
     return {
-        "max_position_error_m": float(max_err),
-        "final_position_error_m": float(final_err),
-        "final_speed_m_s": float(final_speed),
-        "max_tilt_deg": float(max_tilt),
-        "final_yaw_rate_rad_s": float(final_r),
-        "final_heading_error_rad": float(final_heading),
-        "peak_rotor_speed_rad_s": float(peak),
-        "saturated_s": float(saturated_s),
+        "max_position_error_m": math.sqrt(acc[r.MAX_DEV2]),
+        "final_position_error_m": float(position_error(last, setpoint)),
+        "final_speed_m_s": float(speed(last)),
+        "max_tilt_deg": math.degrees(math.acos(min(1.0, max(-1.0, acc[r.MIN_COS_TILT])))),
+        "final_yaw_rate_rad_s": r_end,
+        "max_yaw_rate_rad_s": float(acc[r.MAX_ABS_R]),
+        "yaw_rate_growing": bool(abs(r_end) > YAW_RATE_HELD and abs(r_end) > abs(r_ref) + YAW_GROWTH_RAD_S),
+        "final_heading_error_rad": float(heading_error(last, setpoint)),
+        "tail_heading_error_rad": float(acc[r.TAIL_MAX_HEADING_ERR]),
+        "tail_heading_change_rad": abs(float(acc[r.PSI_UNWRAPPED] - acc[r.TAIL_PSI0])),
+        "peak_rotor_speed_rad_s": float(acc[r.PEAK_OMEGA]),
+        "saturated_s": float(acc[r.SAT_SAMPLES] * period_s),
+        "kill_position_error_m": float(position_error(ref, setpoint)),
+        "kill_tilt_deg": float(tilt_deg(ref)),
+        "kill_yaw_rate_rad_s": float(ref[11]),
+        "horizon_s": float(horizon_s),
     }
 
 
-def metrics_from_accumulators(acc: np.ndarray, last_x: np.ndarray, setpoint, period_s: float) -> dict[str, float]:
-    """The metrics of one flight from its reductions (:mod:`hexfail_mj.core.reduce`) and final state."""
-    return metrics_dict(
-        math.sqrt(acc[0]),
-        position_error(last_x, setpoint),
-        math.degrees(math.acos(min(1.0, max(-1.0, acc[1])))),
-        last_x[11],
-        heading_error(last_x, setpoint),
-        acc[2],
-        acc[3] * period_s,
-        speed(last_x),
-    )
+def flight_metrics(rec: FlightRecord) -> dict:
+    """The metrics of a flight (:func:`metrics_from_accumulators`), as its loop reduced them."""
+    cfg = rec.config
+    return metrics_from_accumulators(rec.acc, rec.setpoint, 1.0 / cfg.control_rate_hz, cfg.duration_s)
 
 
-def flight_metrics(rec: FlightRecord) -> dict[str, float]:
-    """The metrics of a flight after the kill (the whole flight if healthy).
-
-    Keys: max_position_error_m, final_position_error_m, max_tilt_deg,
-    final_yaw_rate_rad_s, final_heading_error_rad, peak_rotor_speed_rad_s,
-    saturated_s. The record's samples are folded one by one with the same
-    compiled reduction a campaign applies while it flies.
-    """
-    after = rec.t_s >= (rec.config.at_s if rec.config.failed else 0.0) - 1e-9
-    if not after.any():
-        after[-1] = True
-    acc = new_accumulators(1)
-    x = np.ascontiguousarray(rec.x[after])
-    reduce_samples(x, np.ascontiguousarray(rec.omega[after]), rec.saturated[after], rec.setpoint, acc[0])
-    return metrics_from_accumulators(acc[0], x[-1], rec.setpoint, 1.0 / rec.config.control_rate_hz)
-
-
-def verdict_of(m: dict[str, float], end_reason: str) -> str:
-    """recovered / yaw_sacrificed / lost from the metrics (see module docstring)."""
+def verdict_of(m: dict, end_reason: str) -> str:
+    """recovered / yaw_sacrificed / lost from the metrics (see the module docstring)."""
     if end_reason != "duration":
         return "lost"
     if m["final_position_error_m"] > HOLD_M or m["max_position_error_m"] > LOST_M:
         return "lost"
-    if abs(m["final_yaw_rate_rad_s"]) <= YAW_RATE_HELD and abs(m["final_heading_error_rad"]) <= HEADING_HELD:
+    if (
+        abs(m["final_yaw_rate_rad_s"]) <= YAW_RATE_HELD
+        and m["tail_heading_error_rad"] <= HEADING_HELD
+        and m["tail_heading_change_rad"] <= HEADING_SETTLED
+    ):
         return "recovered"
     return "yaw_sacrificed"
 
 
-def verdict(rec: FlightRecord, metrics: dict[str, float] | None = None) -> str:
+def verdict(rec: FlightRecord, metrics: dict | None = None) -> str:
     """recovered / yaw_sacrificed / lost of a flight record."""
     return verdict_of(metrics or flight_metrics(rec), rec.end_reason)

@@ -27,10 +27,10 @@ from ..analysis.lqr import design_lqr
 from ..analysis.motors import rotor_indices
 from ..analysis.params import HexParams
 from ..core.jit import announce_compile
-from ..core.loops import batch_control
+from ..core.loops import Measure, batch_control
 from ..core.paper_controller import paper_tables
 from ..core.plant import plant_constants
-from ..core.reduce import new_accumulators
+from ..core.reduce import new_accumulators, reduction_windows
 from ..core.step import new_runs
 from .flight import END_REASONS, contact_sensors, failure_events
 from .frames import mujoco_state
@@ -54,25 +54,33 @@ class Scenario:
 
 @dataclasses.dataclass
 class BatchResult:
-    """Per run: the metric accumulators (:data:`hexfail_mj.core.reduce.ACC_FIELDS`), the last
-    paper state and the end reason; ``done``: runs that ended (crashed or ran their full
-    duration); ``interrupted``: Ctrl-C stopped the batch."""
+    """Per run: the metric accumulators (a row of :mod:`hexfail_mj.core.reduce`) and the end
+    reason; ``done``: runs that ended (crashed or ran their full duration); ``interrupted``:
+    Ctrl-C stopped the batch."""
 
     acc: np.ndarray
-    last_x: np.ndarray
     reasons: list
     wall_s: float
     done: np.ndarray
     interrupted: bool
     setpoint: np.ndarray
     period_s: float
+    duration_s: float
 
     @property
-    def metrics(self) -> list[dict[str, float]]:
+    def simulated_s(self) -> float:
+        """Simulated time flown by all runs together [s] (up to where each stopped)."""
+        from ..core.reduce import LAST_T
+
+        return float(self.acc[:, LAST_T].sum())
+
+    @property
+    def metrics(self) -> list[dict]:
+        """Each run's metrics (:func:`hexfail_mj.results.metrics.metrics_from_accumulators`)."""
         from ..results.metrics import metrics_from_accumulators
 
         return [
-            metrics_from_accumulators(self.acc[i], self.last_x[i], self.setpoint, self.period_s)
+            metrics_from_accumulators(self.acc[i], self.setpoint, self.period_s, self.duration_s)
             for i in range(len(self.reasons))
         ]
 
@@ -97,7 +105,9 @@ def run_batch(
     The controller is the paper's (healthy LQR gain, re-trim and allocation
     per failure set, heading-frame position error); the physics that of
     :func:`hexfail_mj.sim.flight.fly` with Euler at 1 ms and control at 1 kHz.
-    Metrics count from the kill (from the start for a healthy run).
+    Metrics count from each run's kill time ``at_s`` (a healthy run's too,
+    when it lies within the flight; from the start otherwise), as a single
+    flight's do.
     ``progress(fraction)`` is called now and then.
     """
     p = p or HexParams()
@@ -122,7 +132,15 @@ def run_batch(
         for s, k in zip(scenarios, kill, strict=True)
     ]
     runs = new_runs(events, configs[0].omega_r_bar ** 2, pl.spin, [s.torque_nm for s in scenarios])
-    count_from = np.array([k if s.failed else 0 for s, k in zip(scenarios, kill, strict=True)], dtype=np.int64)
+    ref_s = [s.at_s if s.at_s <= duration_s else 0.0 for s in scenarios]
+    windows = np.array([reduction_windows(t, duration_s) for t in ref_s]).reshape(N, 2)
+    me = Measure(
+        count_from=np.array([int(round(t / dt)) for t in ref_s], dtype=np.int64),
+        tail_start_s=np.ascontiguousarray(windows[:, 0]),
+        growth_ref_s=np.ascontiguousarray(windows[:, 1]),
+        acc=new_accumulators(N),
+        setpoint=setpoint,
+    )
 
     batch = Batch(model, N, nthread=threads, persistent=True)
     body = model.body("hexacopter").id
@@ -141,7 +159,6 @@ def run_batch(
     batch.forward()
     ctrl, xfrc, sensordata = batch.bind("ctrl"), batch.bind("xfrc_applied")[:, body, :], batch.bind("sensordata")
     act, legs = rotor_ids(model), contact_sensors(model)
-    acc = new_accumulators(N)
     done = np.zeros(N, dtype=np.bool_)
     reason = np.zeros(N, dtype=np.int64)
     VEL = mujoco.mjtStage.mjSTAGE_VEL.value
@@ -152,8 +169,8 @@ def run_batch(
     try:
         with _gc_paused():
             for k in range(n_steps + 1):
-                ended = batch_control(k, n_steps, tab, pl, runs, qpos, qvel, ctrl, xfrc, ctrlrange, act,
-                                      sensordata, legs, done, reason, count_from, acc)  # fmt: skip
+                ended = batch_control(k, n_steps, tab, pl, runs, me, qpos, qvel, ctrl, xfrc, ctrlrange, act,
+                                      sensordata, legs, done, reason)  # fmt: skip
                 if k == n_steps:
                     break
                 if ended:
@@ -169,12 +186,12 @@ def run_batch(
     if progress is not None and not interrupted:
         progress(1.0)
     return BatchResult(
-        acc=acc,
-        last_x=runs.x.copy(),
+        acc=me.acc,
         reasons=[END_REASONS[r] for r in reason],
         wall_s=wall,
         done=done,
         interrupted=interrupted,
         setpoint=setpoint,
         period_s=dt,
+        duration_s=duration_s,
     )

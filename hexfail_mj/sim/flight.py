@@ -23,7 +23,9 @@ controller switches to the failure's trim and allocation (Section 4).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import os
 import time
 
 import mujoco
@@ -34,10 +36,12 @@ from ..analysis.layout import PNPNPN, RotorLayout
 from ..analysis.lqr import design_lqr
 from ..analysis.motors import motor_numbers, rotor_indices
 from ..analysis.params import HexParams
+from ..analysis.sampling import slowest_stable_rate
 from ..core.jit import announce_compile
-from ..core.loops import fly_loop
+from ..core.loops import Measure, Record, fly_loop
 from ..core.paper_controller import paper_tables
 from ..core.plant import plant_constants
+from ..core.reduce import new_accumulators, reduction_windows
 from ..core.step import KILL, SWITCH, new_runs
 from .frames import mujoco_state, paper_states
 from .model import load_model, rotor_ids
@@ -52,7 +56,17 @@ INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtInteg
 
 
 class FlightConfigError(ValueError):
-    """A flight configuration that cannot be flown (bad times, rates, rotors)."""
+    """A flight configuration that cannot be flown.
+
+    ``field`` names the FlightConfig attribute, ``value`` is what it was
+    given and ``requirement`` states its real range; the message is
+    ``"<field>=<value>: <requirement>"`` (the CLIs show their option's name
+    instead of the field).
+    """
+
+    def __init__(self, field: str, value, requirement: str):
+        self.field, self.value, self.requirement = field, value, requirement
+        super().__init__(f"{field}={value!r}: {requirement}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,7 +79,9 @@ class FlightConfig:
         Motors to kill, numbered 1..6 as in the paper (Eq 12-14); stored
         sorted. :attr:`rotor_indices` gives them 0-based, for arrays.
     at_s : float
-        Kill time [s] after the start of a healthy hover.
+        Kill time [s] after the start of a healthy hover. It is also the
+        reference time of every flight's metrics, a healthy one's too (when
+        it lies within the flight; from the start otherwise).
     duration_s : float
         Flight length [s].
     detect_delay_s : float
@@ -86,6 +102,13 @@ class FlightConfig:
         Physics timestep [s].
     integrator : {"euler", "rk4"}
         MuJoCo integrator (see :data:`INTEGRATORS`).
+    record_rate_hz : float, optional
+        Rate of the record's samples [Hz]; by default the control rate. It
+        must divide the control rate. Metrics are measured at the control
+        rate whatever the record rate.
+    max_record_bytes : int, optional
+        Refuse a flight whose record would need more memory [bytes]; by
+        default half of this machine's physical memory.
     disturbance_torque_nm : tuple of 3 floats
         A constant torque in the paper's body frame (FRD) [N m], e.g. a
         centre of mass off the rotor plane's centre (1e-3 N m is 0.04 mm).
@@ -106,6 +129,8 @@ class FlightConfig:
     timestep_s: float = 0.001
     integrator: str = "euler"
     disturbance_torque_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    record_rate_hz: float | None = None
+    max_record_bytes: int | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "failed", motor_numbers(rotor_indices(self.failed, self.layout.n_rotors)))
@@ -115,36 +140,123 @@ class FlightConfig:
         """The failed motors as 0-based rotor indices (for arrays)."""
         return tuple(i - 1 for i in self.failed)
 
+    @property
+    def reference_s(self) -> float:
+        """Where the metrics start [s]: the kill time, if it lies within the flight; else 0."""
+        return self.at_s if self.at_s <= self.duration_s else 0.0
+
+    @property
+    def steps_per_record(self) -> int:
+        """Physics steps between two recorded samples."""
+        rate = self.control_rate_hz if self.record_rate_hz is None else self.record_rate_hz
+        return int(round(1.0 / (rate * self.timestep_s)))
+
+    def record_bytes(self) -> int:
+        """Memory the record needs [bytes]: pose, velocity and three rotor series per sample."""
+        samples = int(round(self.duration_s / self.timestep_s)) // self.steps_per_record + 2
+        return samples * (8 * (7 + 6 + 3 * self.layout.n_rotors) + 1 + 8 * 12)
+
     def validate(self) -> None:
-        """Raise :class:`FlightConfigError` with a one-line reason."""
-        for name in ("at_s", "duration_s", "detect_delay_s", "altitude_m", "control_rate_hz", "timestep_s"):
+        """Raise :class:`FlightConfigError` naming the first field outside its range."""
+        for name in ("duration_s", "timestep_s", "control_rate_hz"):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise FlightConfigError(f"{name} must be a finite number >= 0, got {v!r}")
-        if self.duration_s <= 0:
-            raise FlightConfigError("duration must be > 0")
-        if self.timestep_s <= 0 or self.control_rate_hz <= 0:
-            raise FlightConfigError("timestep and control rate must be > 0")
-        if self.failed and self.at_s > self.duration_s:
-            raise FlightConfigError(f"kill time {self.at_s} s is beyond the duration {self.duration_s} s")
-        if self.altitude_m <= 0.2:
-            raise FlightConfigError("altitude must be above 0.2 m")
-        ratio = 1.0 / (self.control_rate_hz * self.timestep_s)
+            if not _finite(v) or v <= 0:
+                raise FlightConfigError(name, v, "must be a finite number > 0")
+        if self.failed and (not _finite(self.at_s) or not 0 <= self.at_s < self.duration_s):
+            raise FlightConfigError(
+                "at_s", self.at_s, f"the kill must lie within the flight: 0 <= at_s < {self.duration_s:g} s"
+            )
+        if not _finite(self.at_s) or self.at_s < 0:
+            raise FlightConfigError("at_s", self.at_s, "must be a finite number >= 0")
+        if not _finite(self.detect_delay_s) or self.detect_delay_s < 0:
+            raise FlightConfigError("detect_delay_s", self.detect_delay_s, "must be a finite number >= 0")
+        physics_hz = 1.0 / self.timestep_s
+        ratio = physics_hz / self.control_rate_hz
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise FlightConfigError(
-                f"control rate {self.control_rate_hz:g} Hz must divide the physics rate {1 / self.timestep_s:g} Hz"
+                "control_rate_hz", self.control_rate_hz, f"must divide the physics rate {physics_hz:g} Hz"
             )
+        slowest = _slowest_stable_rate(self.params, physics_hz)
+        if self.control_rate_hz < slowest * (1 - 1e-9):
+            raise FlightConfigError(
+                "control_rate_hz",
+                self.control_rate_hz,
+                f"the sampled loop of the paper's LQR is unstable below about 320 Hz; the slowest stable rate "
+                f"dividing {physics_hz:g} Hz is {slowest:.4g} Hz (docs/method.md, 'sampled loop')",
+            )
+        if self.record_rate_hz is not None:
+            r = self.record_rate_hz / self.control_rate_hz
+            if (
+                not _finite(self.record_rate_hz)
+                or self.record_rate_hz <= 0
+                or r > 1 + 1e-9
+                or abs(1 / r - round(1 / r)) > 1e-6
+            ):
+                raise FlightConfigError(
+                    "record_rate_hz", self.record_rate_hz, f"must divide the control rate {self.control_rate_hz:g} Hz"
+                )
         if self.integrator not in INTEGRATORS:
-            raise FlightConfigError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
-        if len(self.disturbance_torque_nm) != 3 or not all(math.isfinite(v) for v in self.disturbance_torque_nm):
-            raise FlightConfigError("disturbance_torque_nm must be 3 finite numbers")
-        if len(self.x0) != 12:
-            raise FlightConfigError("x0 must have 12 entries")
+            raise FlightConfigError("integrator", self.integrator, f"must be one of {', '.join(INTEGRATORS)}")
+        if len(self.disturbance_torque_nm) != 3 or not all(_finite(v) for v in self.disturbance_torque_nm):
+            raise FlightConfigError("disturbance_torque_nm", self.disturbance_torque_nm, "must be 3 finite numbers")
+        if len(self.x0) != 12 or not all(_finite(v) for v in self.x0):
+            raise FlightConfigError("x0", self.x0, "must be 12 finite numbers")
+        lowest = lowest_altitude_m(tuple(float(v) for v in self.x0))
+        if not _finite(self.altitude_m) or self.altitude_m <= lowest:
+            raise FlightConfigError(
+                "altitude_m",
+                self.altitude_m,
+                f"must be above {lowest:.3f} m: below that, the start state (x0 about the setpoint) has a landing "
+                "leg in the floor",
+            )
+        limit = self.max_record_bytes if self.max_record_bytes is not None else _default_memory_limit()
+        if self.record_bytes() > limit:
+            raise FlightConfigError(
+                "duration_s",
+                self.duration_s,
+                f"the record would need {self.record_bytes() / 2**30:.3g} GiB, over the limit of "
+                f"{limit / 2**30:.3g} GiB (max_record_bytes); record less often (record_rate_hz) or fly shorter",
+            )
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _default_memory_limit() -> int:
+    """Half of this machine's physical memory [bytes] (8 GiB where it cannot be read)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
+    except (ValueError, OSError, AttributeError):
+        return 8 * 2**30
+
+
+@functools.lru_cache(maxsize=32)
+def _slowest_stable_rate(p: HexParams, physics_hz: float) -> float:
+    return slowest_stable_rate(design_lqr(p=p).K, p, physics_hz)
+
+
+@functools.lru_cache(maxsize=32)
+def lowest_altitude_m(x0: tuple[float, ...]) -> float:
+    """The altitude at which the start state (offset x0 from the hover, paper state) touches the floor [m].
+
+    The landing legs' collision spheres of the MJCF at the start attitude and
+    height: a setpoint must lie above this for the flight to start in the air.
+    """
+    model = load_model()
+    data = mujoco.MjData(model)
+    x = np.asarray(x0, dtype=float).copy()
+    x[2] -= 2.0  # a hover 2 m up, then measure the lowest collision point
+    data.qpos[:7], data.qvel[:6] = mujoco_state(x)
+    mujoco.mj_kinematics(model, data)
+    legs = [g for g in range(model.ngeom) if model.geom_contype[g] and model.geom_bodyid[g] != 0]
+    lowest = min(data.geom_xpos[g, 2] - model.geom_size[g, 0] for g in legs)
+    return 2.0 - float(lowest)
 
 
 @dataclasses.dataclass(frozen=True)
 class FlightRecord:
-    """Everything a flight produced, sampled at every control step.
+    """Everything a flight produced, sampled every ``config.steps_per_record`` physics steps.
 
     Attributes
     ----------
@@ -165,6 +277,10 @@ class FlightRecord:
         Hover position (NED) and heading.
     active_rotors_after : ndarray (n,) of bool
         Rotors the failure controller's trim spins.
+    acc : ndarray (ACC_SIZE,)
+        The flight's metrics as reduced in the loop at the control rate, from
+        the reference time (:mod:`hexfail_mj.core.reduce`); read by
+        :func:`hexfail_mj.results.metrics.flight_metrics`.
     loop_wall_s : float
         Wall time of the stepping loop alone [s] (set-up and record excluded).
     """
@@ -180,6 +296,7 @@ class FlightRecord:
     end_reason: str
     setpoint: np.ndarray
     active_rotors_after: np.ndarray
+    acc: np.ndarray = dataclasses.field(default_factory=lambda: new_accumulators(1)[0], compare=False)
     loop_wall_s: float = dataclasses.field(default=0.0, compare=False)
 
     @property
@@ -267,6 +384,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     kill_step = int(round(cfg.at_s / dt))
     switch_step = int(round((cfg.at_s + cfg.detect_delay_s) / dt))
     pl = plant_constants(p, layout, dt, every)
+    tail_start, growth_ref = reduction_windows(cfg.reference_s, cfg.duration_s)
     runs = new_runs(
         [failure_events(cfg.rotor_indices, kill_step, switch_step)],
         healthy.omega_r_bar**2,
@@ -274,22 +392,31 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
         cfg.disturbance_torque_nm,
     )
     body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hexacopter")
-    S = n_steps // every + 2
-    rec = {"q": np.empty((S, 7)), "v": np.empty((S, 6)), "wr": np.empty((S, n)), "cmd": np.empty((S, n))}
-    rec.update(omega=np.empty((S, n)), sat=np.empty(S, dtype=np.bool_))
+    me = Measure(
+        count_from=np.array([int(round(cfg.reference_s / dt))], dtype=np.int64),
+        tail_start_s=np.array([tail_start]),
+        growth_ref_s=np.array([growth_ref]),
+        acc=new_accumulators(1),
+        setpoint=setpoint,
+    )
+    S = n_steps // cfg.steps_per_record + 2
+    rec = Record(
+        cfg.steps_per_record,
+        *(np.empty((S, w)) for w in (7, 6, n, n, n)),
+        np.empty(S, dtype=np.bool_),
+    )
     announce_compile(fly_loop)
     t0 = time.perf_counter()
     j, reason, steps = fly_loop(
         model._address, data._address, cfg.integrator == "euler", n_steps,
-        paper_tables([healthy, failure]), pl, runs,
+        paper_tables([healthy, failure]), pl, runs, me, rec,
         data.qpos, data.qvel, data.ctrl, data.xfrc_applied[body], model.actuator_ctrlrange, rotor_ids(model, n),
         data.sensordata, contact_sensors(model),
-        rec["q"], rec["v"], rec["wr"], rec["cmd"], rec["omega"], rec["sat"],
     )  # fmt: skip
     loop_wall_s = time.perf_counter() - t0
 
     end_reason = END_REASONS[reason]
-    t_s = np.arange(j) * (every * dt)
+    t_s = np.arange(j) * (cfg.steps_per_record * dt)
     if reason:
         t_s[-1] = data.time
     events = []
@@ -302,14 +429,15 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     return FlightRecord(
         config=cfg,
         t_s=t_s,
-        x=paper_states(rec["q"][:j], rec["v"][:j]),
-        qpos=rec["q"][:j].copy(),
-        omega_cmd=rec["cmd"][:j].copy(),
-        omega=rec["omega"][:j].copy(),
-        saturated=rec["sat"][:j].copy(),
+        x=paper_states(rec.q[:j], rec.v[:j]),
+        qpos=rec.q[:j].copy(),
+        omega_cmd=rec.cmd[:j].copy(),
+        omega=rec.omega[:j].copy(),
+        saturated=rec.sat[:j].copy(),
         events=tuple(events),
         end_reason=end_reason,
         setpoint=setpoint,
         active_rotors_after=failure.omega_r_bar > 0,
+        acc=me.acc[0].copy(),
         loop_wall_s=loop_wall_s,
     )
