@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .analysis.params import HexParams
 from .cli import ArgumentParser, UsageError, format_set, parse_rotor_set, run
 from .sim.batch import BatchResult, Scenario, run_batch
 
@@ -62,6 +63,7 @@ class CampaignConfig:
     inertia_spread: float = 0.0
     threads: int = 0
     torque_spread_nm: float = 1e-3
+    params: HexParams = dataclasses.field(default_factory=HexParams)
 
 
 def draw_scenarios(cfg: CampaignConfig, timestep_s: float = 0.001) -> list[Scenario]:
@@ -83,7 +85,9 @@ def draw_scenarios(cfg: CampaignConfig, timestep_s: float = 0.001) -> list[Scena
 
 
 def summarize(scenarios, metrics, reasons, sets, p=None) -> list[dict]:
-    """The per-set table: counts of each verdict and percentiles of the metrics."""
+    """The per-set table: counts of each verdict, the set's ACAI (full and yaw released) and
+    percentiles of the metrics."""
+    from .analysis.acai import acai
     from .analysis.classification import analyze_set
     from .results.metrics import verdict_of
 
@@ -96,6 +100,8 @@ def summarize(scenarios, metrics, reasons, sets, p=None) -> list[dict]:
         entry = {
             "failed": list(failed),
             "classification": analyze_set(failed, p, subspace=False).classification if failed else "full",
+            "acai": acai(failed, p),
+            "acai_yaw_released": acai(failed, p, yaw_released=True),
             "runs": len(rows),
             "recovered": verdicts.count("recovered"),
             "yaw_sacrificed": verdicts.count("yaw_sacrificed"),
@@ -105,6 +111,22 @@ def summarize(scenarios, metrics, reasons, sets, p=None) -> list[dict]:
             vals = np.array([metrics[i][key] for i in rows])
             entry[key] = {"p50": float(np.percentile(vals, 50)), "p95": float(np.percentile(vals, 95))}
         out.append(entry)
+    return out
+
+
+def by_acai_sign(rows: list[dict]) -> dict[str, dict]:
+    """Verdict counts of the summarised sets grouped by the sign of their ACAI (Du et al. 2015):
+    positive (controllable within the rotor limits), zero (on the boundary), negative."""
+    out: dict[str, dict] = {}
+    for key in ("acai", "acai_yaw_released"):
+        groups: dict[str, dict] = {}
+        for r in rows:
+            sign = "positive" if r[key] > 0 else ("zero" if r[key] == 0 else "negative")
+            g = groups.setdefault(sign, {"sets": 0, "runs": 0, "recovered": 0, "yaw_sacrificed": 0, "lost": 0})
+            g["sets"] += 1
+            for k in ("runs", "recovered", "yaw_sacrificed", "lost"):
+                g[k] += r[k]
+        out[key] = groups
     return out
 
 
@@ -130,14 +152,15 @@ def _write_atomic(path: Path, text: str) -> None:
 
 def _table(rows) -> str:
     head = (
-        f"{'failed':<12} {'class':<15} {'runs':>5} {'recov':>6} {'yaw':>6} {'lost':>6}   "
+        f"{'failed':<12} {'class':<15} {'ACAI':>7} {'yawrel':>7} {'runs':>5} {'recov':>6} {'yaw':>6} {'lost':>6}   "
         f"{'err p50/p95 [m]':>17}   {'tilt p50/p95 [deg]':>18}   {'peak p50/p95 [rad/s]':>20}"
     )
     lines = [head]
     for r in rows:
         e, t, w = r["max_position_error_m"], r["max_tilt_deg"], r["peak_rotor_speed_rad_s"]
         lines.append(
-            f"{format_set(r['failed']):<12} {r['classification']:<15} {r['runs']:>5} "
+            f"{format_set(r['failed']):<12} {r['classification']:<15} {r['acai']:>+7.3f} "
+            f"{r['acai_yaw_released']:>+7.3f} {r['runs']:>5} "
             f"{r['recovered']:>6} {r['yaw_sacrificed']:>6} {r['lost']:>6}   {e['p50']:>8.3g}/{e['p95']:<8.3g}"
             f"   {t['p50']:>8.3g}/{t['p95']:<9.3g}   {w['p50']:>9.0f}/{w['p95']:<10.0f}"
         )
@@ -146,7 +169,7 @@ def _table(rows) -> str:
 
 def _csv(rows) -> str:
     keys = ["max_position_error_m", "max_tilt_deg", "peak_rotor_speed_rad_s", "final_position_error_m"]
-    head = ["failed", "classification", "runs", "recovered", "yaw_sacrificed", "lost"] + [
+    head = ["failed", "classification", "acai", "acai_yaw_released", "runs", "recovered", "yaw_sacrificed", "lost"] + [
         f"{k}_{q}" for k in keys for q in ("p50", "p95")
     ]
     lines = [",".join(head)]
@@ -154,6 +177,8 @@ def _csv(rows) -> str:
         vals = [
             "-".join(str(i) for i in r["failed"]) or "none",
             r["classification"],
+            f"{r['acai']:.6g}",
+            f"{r['acai_yaw_released']:.6g}",
             r["runs"],
             r["recovered"],
             r["yaw_sacrificed"],
@@ -161,37 +186,6 @@ def _csv(rows) -> str:
         ] + [f"{r[k][q]:.6g}" for k in keys for q in ("p50", "p95")]
         lines.append(",".join(str(v) for v in vals))
     return "\n".join(lines) + "\n"
-
-
-def _plot(scenarios, metrics, reasons, sets, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .results.metrics import verdict_of
-    from .viz.plots import save_atomic
-
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.5))
-    labels = [format_set(s) for s in sets]
-    for ax, key, unit in zip(
-        axes, ("max_position_error_m", "max_tilt_deg", "peak_rotor_speed_rad_s"), ("m", "deg", "rad/s"), strict=True
-    ):
-        data = [[metrics[i][key] for i, s in enumerate(scenarios) if s.failed == tuple(f)] for f in sets]
-        ax.boxplot(data, orientation="horizontal", tick_labels=labels, showfliers=True)
-        ax.set_xscale("log" if key == "max_position_error_m" else "linear")
-        ax.set_xlabel(f"{key} [{unit}]")
-        ax.grid(True, alpha=0.3)
-    lost = [
-        sum(verdict_of(metrics[i], reasons[i]) == "lost" for i, s in enumerate(scenarios) if s.failed == tuple(f))
-        for f in sets
-    ]
-    axes[0].set_title("lost runs: " + ", ".join(f"{lab}: {n}" for lab, n in zip(labels, lost, strict=True)), fontsize=7)
-    fig.tight_layout()
-    try:
-        save_atomic(fig, path)
-    finally:
-        plt.close(fig)
 
 
 def _parse(argv) -> tuple[CampaignConfig, Path, bool]:
@@ -221,6 +215,12 @@ def _parse(argv) -> tuple[CampaignConfig, Path, bool]:
         default=1e-3,
         help="constant body torque per run, N(0, s) per axis [N m] (default 1e-3: a 0.04 mm CoM offset)",
     )
+    ap.add_argument(
+        "--motor-tau", type=float, default=0.0, help="first-order motor time constant [s] (default 0, the paper)"
+    )
+    ap.add_argument(
+        "--rotor-inertia", type=float, default=0.0, help="rotor inertia J_r [kg m^2] (default 0; needs --motor-tau)"
+    )
     ap.add_argument("--threads", type=int, default=0, help="Batch threads (0: all cores)")
     ap.add_argument("--out", default="campaign", help="folder for campaign.csv/.json/.png and runs.csv")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -233,30 +233,37 @@ def _parse(argv) -> tuple[CampaignConfig, Path, bool]:
             if s not in sets:
                 sets.append(s)
     if not 1 <= args.runs <= 100_000:
-        raise UsageError(f"--runs must be between 1 and 100000, got {args.runs}")
+        raise UsageError(f"--runs {args.runs}: must be between 1 and 100000")
     if not (math.isfinite(args.duration) and 0 < args.duration <= 600):
-        raise UsageError("--duration must be in (0, 600] seconds")
+        raise UsageError(f"--duration {args.duration:g}: must be in (0, 600] seconds")
+    for name in ("offset_scale", "detect_delay", "torque_spread", "motor_tau", "rotor_inertia"):
+        v = getattr(args, name)
+        if not (math.isfinite(v) and v >= 0):
+            raise UsageError(f"--{name.replace('_', '-')} {v:g}: must be a finite number >= 0")
+    for name in ("mass_spread", "inertia_spread"):
+        v = getattr(args, name)
+        if not (math.isfinite(v) and 0 <= v < 1):
+            raise UsageError(f"--{name.replace('_', '-')} {v:g}: must be in [0, 1)")
     try:
         a, b = (float(v) for v in args.kill_window.split(","))
     except ValueError:
         raise UsageError(f"--kill-window {args.kill_window!r}: expected two numbers A,B") from None
-    if not (0 <= a <= b <= args.duration):
-        raise UsageError(f"--kill-window {args.kill_window!r}: need 0 <= A <= B <= duration")
-    for name in ("offset_scale", "mass_spread", "inertia_spread", "detect_delay", "torque_spread"):
-        v = getattr(args, name)
-        if not (math.isfinite(v) and v >= 0):
-            raise UsageError(f"--{name.replace('_', '-')} must be >= 0")
-    if args.mass_spread >= 1 or args.inertia_spread >= 1:
-        raise UsageError("--mass-spread and --inertia-spread must be below 1")
+    given = any(x == "--kill-window" or x.startswith("--kill-window=") for x in argv)
+    if any(sets) or given:  # a default that does not apply (a healthy campaign) is not checked
+        if not (math.isfinite(a) and math.isfinite(b) and 0 <= a <= b and b + args.detect_delay < args.duration):
+            raise UsageError(
+                f"--kill-window {args.kill_window}: the kills and their detection (--detect-delay "
+                f"{args.detect_delay:g} s) must lie within the flight: 0 <= A <= B, B + delay < {args.duration:g} s"
+            )
     if args.threads < 0:
-        raise UsageError("--threads must be >= 0")
+        raise UsageError(f"--threads {args.threads}: must be >= 0 (0: all cores)")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {args.out!r} exists and is not a folder")
     if not os.access(out if out.exists() else (out.parent if str(out.parent) else Path(".")), os.W_OK):
         raise UsageError(f"--out {args.out!r} is not writable")
-    if b + args.detect_delay > args.duration:
-        raise UsageError("--kill-window end plus --detect-delay must not exceed --duration")
+    from .analysis.params import HexParams
+
     cfg = CampaignConfig(
         tuple(sets),
         args.runs,
@@ -269,6 +276,7 @@ def _parse(argv) -> tuple[CampaignConfig, Path, bool]:
         args.inertia_spread,
         args.threads,
         args.torque_spread,
+        HexParams(motor_tau_s=args.motor_tau, J_r=args.rotor_inertia),
     )
     return cfg, out, args.json
 
@@ -291,7 +299,9 @@ def _progress_bar():
 def _main(argv) -> int:
     cfg, out, as_json = _parse(argv)
     scenarios = draw_scenarios(cfg)
-    res = run_batch(scenarios, cfg.duration_s, cfg.threads, progress=_progress_bar(), detect_delay_s=cfg.detect_delay_s)
+    res = run_batch(
+        scenarios, cfg.duration_s, cfg.threads, cfg.params, progress=_progress_bar(), detect_delay_s=cfg.detect_delay_s
+    )
     metrics, reasons, wall, interrupted = res.metrics, res.reasons, res.wall_s, res.interrupted
     # a set is finished when every one of its runs has ended
     finished = [f for f in cfg.sets if all(res.done[i] for i, s in enumerate(scenarios) if s.failed == f)]
@@ -305,6 +315,7 @@ def _main(argv) -> int:
     out.mkdir(parents=True, exist_ok=True)
     summary = {
         "sets": rows,
+        "by_acai_sign": by_acai_sign(rows),
         "seed": cfg.seed,
         "runs_per_set": cfg.runs,
         "duration_s": cfg.duration_s,
@@ -328,7 +339,14 @@ def _main(argv) -> int:
         )
     _write_atomic(out / "runs.csv", "\n".join(run_lines) + "\n")
     if finished:
-        _plot(scenarios, metrics, reasons, finished, out / "campaign.png")
+        from .viz.campaign_plot import plot_campaign
+
+        title = (
+            f"{cfg.runs} runs per set, {cfg.duration_s:g} s each, kills in {cfg.kill_window_s[0]:g}-"
+            f"{cfg.kill_window_s[1]:g} s, seed {cfg.seed}"
+        )
+        by_set = [[metrics[i] for i, s in enumerate(scenarios) if s.failed == tuple(r["failed"])] for r in rows]
+        plot_campaign(rows, by_set, title, out / "campaign.png")
     if as_json:
         print(json.dumps(summary, indent=1))
     else:

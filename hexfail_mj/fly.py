@@ -24,14 +24,41 @@ __all__ = ["main", "build_parser", "console"]
 PROG = "python -m hexfail_mj.fly"
 
 
+#: FlightConfig fields and HexParams fields as the options that set them.
+FLAGS = {
+    "at_s": "--at",
+    "duration_s": "--duration",
+    "detect_delay_s": "--detect-delay",
+    "control_rate_hz": "--rate",
+    "altitude_m": "--altitude",
+    "record_rate_hz": "--record-rate",
+    "max_record_bytes": "--max-record-mb",
+    "motor_tau_s": "--motor-tau",
+    "J_r": "--rotor-inertia",
+}
+
+
 def build_parser() -> ArgumentParser:
     ap = ArgumentParser(prog=PROG, description="Fly a hexacopter motor failure in MuJoCo.")
-    ap.add_argument("--fail", default="", help="motors to kill, e.g. 1,3,5 (1-6; default: none)")
-    ap.add_argument("--at", type=float, default=2.0, help="kill time [s] (default 2)")
+    ap.add_argument(
+        "--fail", action="append", default=None, help="motors to kill, e.g. 1,3,5 (numbered 1-6 as in the paper)"
+    )
+    ap.add_argument("--at", type=float, default=2.0, help="kill time [s] (default 2); metrics start here")
     ap.add_argument("--duration", type=float, default=10.0, help="flight length [s] (default 10)")
     ap.add_argument("--detect-delay", type=float, default=0.0, help="kill to controller switch [s] (default 0)")
-    ap.add_argument("--rate", type=float, default=1000.0, help="controller rate [Hz] (default 1000)")
+    ap.add_argument(
+        "--rate", type=float, default=1000.0, help="controller rate [Hz] (default 1000; must divide 1000, >= 333.3)"
+    )
     ap.add_argument("--altitude", type=float, default=2.0, help="hover altitude [m] (default 2)")
+    ap.add_argument(
+        "--motor-tau", type=float, default=None, help="first-order motor time constant [s] (default 0, the paper)"
+    )
+    ap.add_argument(
+        "--rotor-inertia",
+        type=float,
+        default=None,
+        help="rotor inertia J_r [kg m^2] (default 0; Table 1 has none; needs --motor-tau >= 0.02)",
+    )
     ap.add_argument(
         "--yaw-policy",
         choices=("release", "fight"),
@@ -51,6 +78,13 @@ def build_parser() -> ArgumentParser:
         help="MuJoCo integrator (default euler; rk4 matches the paper's EOM to 1e-7 m)",
     )
     ap.add_argument("--layout", default="PNPNPN", help="rotor layout: PNPNPN (paper) or PPNNPN")
+    ap.add_argument("--record-rate", type=float, default=None, help="record samples per second (default: --rate)")
+    ap.add_argument(
+        "--max-record-mb",
+        type=float,
+        default=None,
+        help="refuse a flight whose record needs more memory [MB] (default: half of this machine's memory)",
+    )
     ap.add_argument("--video", default=None, help="mp4 path (default videos/fail-<set>.mp4)")
     ap.add_argument("--no-video", action="store_true", help="do not render")
     ap.add_argument("--width", type=int, default=640)
@@ -58,17 +92,20 @@ def build_parser() -> ArgumentParser:
     ap.add_argument("--fps", type=float, default=30.0)
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     ap.add_argument("--log", default=None, help="write the record (.npz or .csv)")
-    ap.add_argument("--plot", default=None, help="write a PNG of position, attitude, rotor speeds")
+    ap.add_argument("--plot", default=None, help="write a PNG of attitude, yaw rate, position error, rotor speeds")
     return ap
 
 
-def _check_output(path: str | None, suffixes: tuple[str, ...], what: str) -> Path | None:
+def _check_output(path: str | None, suffixes: tuple[str, ...], what: str, create_default: bool = False) -> Path | None:
+    """The output path, checked writable; ``create_default``: the default folder (videos/) may be made."""
     if path is None:
         return None
     p = Path(path)
     if p.suffix.lower() not in suffixes:
         raise UsageError(f"{what} {path!r}: must end in {' or '.join(suffixes)}")
     parent = p.parent if str(p.parent) else Path(".")
+    if create_default and not parent.exists():
+        parent.mkdir(parents=True, exist_ok=True)
     if parent.exists() and not parent.is_dir():
         raise UsageError(f"{what} {path!r}: {str(parent)!r} is not a folder")
     if not parent.is_dir():
@@ -80,47 +117,88 @@ def _check_output(path: str | None, suffixes: tuple[str, ...], what: str) -> Pat
     return p
 
 
+def _as_flag(e: ValueError) -> UsageError:
+    """A FlightConfigError (or a HexParams ValueError) in the options' own words."""
+    field = getattr(e, "field", None)
+    if field is None:
+        return UsageError(str(e))
+    text = e.requirement
+    for name, flag in FLAGS.items():
+        text = text.replace(name, flag)
+    value = e.value / 1e6 if field == "max_record_bytes" else e.value
+    shown = f"{value:g}" if isinstance(value, float) else str(value)
+    return UsageError(f"{FLAGS.get(field, field)} {shown}: {text}")
+
+
 def _parse(argv):
+    """Options -> (args, FlightConfig, video, log, plot); every check before anything is written."""
     args = build_parser().parse_args(argv)
-    failed = parse_rotor_set(args.fail)
-    for name in ("at", "duration", "detect_delay", "rate", "altitude", "fps"):
-        v = getattr(args, name)
-        if not math.isfinite(v) or v < 0:
-            raise UsageError(f"--{name.replace('_', '-')} must be a finite number >= 0, got {v:g}")
-    if args.duration <= 0:
-        raise UsageError("--duration must be > 0")
-    if args.at > args.duration:
-        raise UsageError(f"--at {args.at:g} s is beyond --duration {args.duration:g} s")
-    if args.rate <= 0 or args.fps <= 0:
-        raise UsageError("--rate and --fps must be > 0")
+    if args.fail is not None and len(args.fail) > 1:
+        raise UsageError(f"--fail given {len(args.fail)} times: list every motor in one --fail, e.g. --fail 1,3")
+    failed = parse_rotor_set(args.fail[0] if args.fail else "")
+    if args.no_video and args.video is not None:
+        raise UsageError("--video and --no-video contradict each other: give one")
+    if not (math.isfinite(args.fps) and 1 <= args.fps <= 240):
+        raise UsageError(f"--fps {args.fps:g}: must be between 1 and 240 frames per second")
+    if not (16 <= args.width <= 4096 and 16 <= args.height <= 4096):
+        raise UsageError("--width and --height must be between 16 and 4096 pixels")
     from .analysis.layout import LAYOUTS
+    from .analysis.params import HexParams
+    from .sim.flight import FlightConfig, FlightConfigError
 
     if args.layout not in LAYOUTS:
         raise UsageError(f"--layout {args.layout!r}: choose one of {', '.join(LAYOUTS)}")
-    if not (16 <= args.width <= 4096 and 16 <= args.height <= 4096):
-        raise UsageError("--width and --height must be between 16 and 4096 pixels")
-    video = None
-    if not args.no_video:
-        default = Path("videos") / f"fail-{format_set(failed).replace(',', '-')}.mp4"
-        if args.video is None:
-            default.parent.mkdir(parents=True, exist_ok=True)
-        video = _check_output(args.video or str(default), (".mp4",), "--video")
+    params = {}
+    for name, value in (("motor_tau_s", args.motor_tau), ("J_r", args.rotor_inertia)):
+        if value is not None:
+            if not (math.isfinite(value) and value >= 0):
+                raise UsageError(f"{FLAGS[name]} {value:g}: must be a finite number >= 0")
+            params[name] = value
+    if args.max_record_mb is not None and not (math.isfinite(args.max_record_mb) and args.max_record_mb > 0):
+        raise UsageError(f"--max-record-mb {args.max_record_mb:g}: must be a finite number > 0")
+    cfg = FlightConfig(
+        failed=failed,
+        at_s=args.at,
+        duration_s=args.duration,
+        detect_delay_s=args.detect_delay,
+        control_rate_hz=args.rate,
+        altitude_m=args.altitude,
+        params=HexParams(**params),
+        yaw_policy=args.yaw_policy,
+        position_frame=args.position_frame,
+        integrator=args.integrator,
+        layout=LAYOUTS[args.layout],
+        record_rate_hz=args.record_rate,
+        max_record_bytes=None if args.max_record_mb is None else int(args.max_record_mb * 1e6),
+    )
+    try:
+        cfg.validate()
+    except FlightConfigError as e:
+        raise _as_flag(e) from None
     log = _check_output(args.log, (".npz", ".csv"), "--log")
     plot = _check_output(args.plot, (".png",), "--plot")
-    return args, failed, video, log, plot
+    video = None
+    if not args.no_video:  # last: the default folder videos/ is made only once everything else is valid
+        default = Path("videos") / f"fail-{format_set(failed).replace(',', '-')}.mp4"
+        video = _check_output(args.video or str(default), (".mp4",), "--video", create_default=args.video is None)
+    return args, cfg, video, log, plot
 
 
-def _summary_text(failed, analysis, verdict, metrics, rec, video, log, plot) -> str:
+def _summary_text(cfg, analysis, verdict, m, rec, video, log, plot) -> str:
+    ref = f"from the kill at {cfg.reference_s:g} s" if cfg.failed else f"from {cfg.reference_s:g} s"
+    growing = " and still growing" if m["yaw_rate_growing"] else ""
     lines = [
-        f"failed motors   : {format_set(failed)}" + (f" (killed at {rec.config.at_s:g} s)" if failed else ""),
+        f"failed motors   : {format_set(cfg.failed)}" + (f" (killed at {cfg.at_s:g} s)" if cfg.failed else ""),
         f"analysis        : {analysis.classification} - {analysis.reason}",
-        f"flight          : {verdict} ({rec.end_reason} at {rec.t_s[-1]:.2f} s)",
-        f"  max / final position error : {metrics['max_position_error_m']:.3f} / "
-        f"{metrics['final_position_error_m']:.3f} m",
-        f"  max tilt                   : {metrics['max_tilt_deg']:.2f} deg",
-        f"  final yaw rate             : {metrics['final_yaw_rate_rad_s']:+.2f} rad/s",
-        f"  peak rotor speed           : {metrics['peak_rotor_speed_rad_s']:.0f} rad/s",
-        f"  time saturated             : {metrics['saturated_s']:.3f} s",
+        f"flight          : {verdict} over {m['horizon_s']:g} s ({rec.end_reason} at {rec.t_s[-1]:.2f} s)",
+        f"  measured {ref}; state then: {m['kill_position_error_m']:.3f} m from the setpoint, "
+        f"tilt {m['kill_tilt_deg']:.2f} deg",
+        f"  max deviation after it     : {m['max_position_error_m']:.4f} m",
+        f"  final position error       : {m['final_position_error_m']:.4f} m",
+        f"  max tilt                   : {m['max_tilt_deg']:.2f} deg",
+        f"  final yaw rate             : {m['final_yaw_rate_rad_s']:+.2f} rad/s{growing}",
+        f"  peak rotor speed           : {m['peak_rotor_speed_rad_s']:.0f} rad/s",
+        f"  time saturated             : {m['saturated_s']:.3f} s",
     ]
     for what, path in (("video", video), ("log", log), ("plot", plot)):
         if path is not None:
@@ -134,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv) -> int:
-    args, failed, video, log, plot = _parse(argv)
+    args, cfg, video, log, plot = _parse(argv)
     if video is not None:
         from .viz.video import GLUnavailableError, ensure_gl
 
@@ -143,27 +221,10 @@ def _main(argv) -> int:
         except GLUnavailableError as e:
             raise UsageError(str(e)) from None
     from .analysis.classification import analyze_set
-    from .analysis.layout import LAYOUTS
     from .results.metrics import flight_metrics, verdict
-    from .sim.flight import FlightConfig, FlightConfigError, fly
+    from .sim.flight import fly
 
-    cfg = FlightConfig(
-        failed=failed,
-        at_s=args.at,
-        duration_s=args.duration,
-        detect_delay_s=args.detect_delay,
-        control_rate_hz=args.rate,
-        altitude_m=args.altitude,
-        yaw_policy=args.yaw_policy,
-        position_frame=args.position_frame,
-        integrator=args.integrator,
-        layout=LAYOUTS[args.layout],
-    )
-    try:
-        cfg.validate()
-    except FlightConfigError as e:
-        raise UsageError(str(e)) from None
-    analysis = analyze_set(failed, cfg.params, cfg.layout, cfg.yaw_policy, subspace=False)
+    analysis = analyze_set(cfg.failed, cfg.params, cfg.layout, cfg.yaw_policy, subspace=False)
     rec = fly(cfg)
     m = flight_metrics(rec)
     v = verdict(rec, m)
@@ -181,9 +242,11 @@ def _main(argv) -> int:
         plot_flight(rec, plot, verdict_text=v)
     if args.json:
         out = {
-            "failed": list(failed),
+            "failed": list(cfg.failed),
             "classification": analysis.classification,
             "verdict": v,
+            "horizon_s": m["horizon_s"],
+            "yaw_rate_growing": m["yaw_rate_growing"],
             "end_reason": rec.end_reason,
             "metrics": m,
             "video": None if video is None else str(video),
@@ -192,7 +255,7 @@ def _main(argv) -> int:
         }
         print(json.dumps(out, indent=2))
     else:
-        print(_summary_text(failed, analysis, v, m, rec, video, log, plot))
+        print(_summary_text(cfg, analysis, v, m, rec, video, log, plot))
     return 0
 
 

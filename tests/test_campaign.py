@@ -119,22 +119,36 @@ def test_interrupt_keeps_finished_sets(tmp_path, capsys, monkeypatch):
     out = json.loads(captured.out)
     assert out["interrupted"] and [r["failed"] for r in out["sets"]] == [[1, 2, 3]]
     assert "interrupted; 1 of 2 sets had finished" in captured.err
+    assert out["sim_s_per_wall_s"] > 0  # the time flown before Ctrl-C, not 0
+
+
+def test_short_healthy_campaign_ignores_the_default_kill_window(tmp_path, capsys):
+    """--fail none --duration 1: the default kill window (1.5-2.5 s) does not apply and is not checked;
+    the runs are measured from the start, and the set's ACAI (Du et al. 2015) is reported."""
+    assert campaign.main(["--fail", "none", "--duration", "1", "--runs", "2", "--out", str(tmp_path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["sets"][0]["runs"] == 2 and out["sets"][0]["acai"] > 0
+    assert out["by_acai_sign"]["acai"]["positive"]["runs"] == 2
 
 
 @pytest.mark.parametrize(
     "argv,msg",
     [
-        ([], "give at least one --fail"),
-        (["--fail", "1,1"], "motor 1 given twice"),
-        (["--fail", "1", "--runs", "0"], "--runs must be between"),
-        (["--fail", "1", "--kill-window", "3,2"], "--kill-window"),
-        (["--fail", "1", "--kill-window", "x"], "expected two numbers"),
-        (["--fail", "1", "--mass-spread", "1.5"], "below 1"),
-        (["--fail", "1", "--offset-scale", "-1"], "--offset-scale must be >= 0"),
-        (["--fail", "1", "--threads", "-2"], "--threads must be >= 0"),
-        (["--fail", "1", "--duration", "0"], "--duration"),
+        ([], "give at least one --fail (a set like 1,3,5, 'all' or 'none')"),
+        (["--fail", "1,1"], "--fail '1,1': motor 1 given twice"),
+        (["--fail", "1", "--runs", "0"], "--runs 0: must be between 1 and 100000"),
+        (["--fail", "1", "--kill-window", "3,2"], "--kill-window 3,2: the kills and their detection (--detect-delay "
+         "0.02 s) must lie within the flight: 0 <= A <= B, B + delay < 10 s"),
+        (["--fail", "1", "--duration", "2"], "--kill-window 1.5,2.5: the kills and their detection"),
+        (["--fail", "none", "--kill-window", "1,20"], "--kill-window 1,20: the kills and their detection"),
+        (["--fail", "1", "--kill-window", "x"], "--kill-window 'x': expected two numbers A,B"),
+        (["--fail", "1", "--mass-spread", "1.5"], "--mass-spread 1.5: must be in [0, 1)"),
+        (["--fail", "1", "--offset-scale", "-1"], "--offset-scale -1: must be a finite number >= 0"),
+        (["--fail", "1", "--motor-tau", "-1"], "--motor-tau -1: must be a finite number >= 0"),
+        (["--fail", "1", "--threads", "-2"], "--threads -2: must be >= 0 (0: all cores)"),
+        (["--fail", "1", "--duration", "0"], "--duration 0: must be in (0, 600] seconds"),
     ],
-)
+)  # fmt: skip
 def test_bad_input(tmp_path, capsys, argv, msg):
     assert campaign.main(argv + ["--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err

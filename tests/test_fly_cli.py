@@ -51,21 +51,34 @@ def test_log_and_plot(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv,msg",
     [
-        (["--fail", "0"], "motor 0 does not exist"),
-        (["--fail", "1,,3"], "empty motor number"),
-        (["--fail", "1,1"], "motor 1 given twice"),
-        (["--fail", "7"], "motor 7 does not exist"),
-        (["--fail", "a"], "'a' is not a motor number"),
-        (["--at", "-1"], "--at must be a finite number >= 0"),
-        (["--duration", "-5"], "--duration must be"),
-        (["--detect-delay", "-0.1"], "--detect-delay must be"),
-        (["--at", "12"], "--at 12 s is beyond --duration 10 s"),
-        (["--rate", "300"], "must divide the physics rate"),
-        (["--at", "nan"], "--at must be a finite number"),
-        (["--video", "/nonexistent-dir/x.mp4"], "does not exist"),
-        (["--video", "out.avi"], "must end in .mp4"),
-        (["--log", "out.txt", "--no-video"], "must end in .npz or .csv"),
-        (["--width", "5"], "--width and --height"),
+        (["--fail", "0"], "--fail '0': motor 0 does not exist (motors are 1-6)"),
+        (["--fail", "1,,3"], "--fail '1,,3': empty motor number between commas"),
+        (["--fail", "1,1"], "--fail '1,1': motor 1 given twice"),
+        (["--fail", "7"], "--fail '7': motor 7 does not exist (motors are 1-6)"),
+        (["--fail", "a"], "--fail 'a': 'a' is not a motor number (1-6)"),
+        (["--fail", "1", "--fail", "3"], "--fail given 2 times: list every motor in one --fail, e.g. --fail 1,3"),
+        (["--no-video", "--video", "a.mp4"], "--video and --no-video contradict each other: give one"),
+        (["--at", "-1"], "--at -1: must be a finite number >= 0"),
+        (["--duration", "-5"], "--duration -5: must be a finite number > 0"),
+        (["--duration", "0"], "--duration 0: must be a finite number > 0"),
+        (["--detect-delay", "-0.1"], "--detect-delay -0.1: must be a finite number >= 0"),
+        (["--fail", "1", "--at", "12"], "--at 12: the kill must lie within the flight: 0 <= --at < 10 s"),
+        (["--rate", "300"], "--rate 300: must divide the physics rate 1000 Hz"),
+        (["--rate", "250"], "--rate 250: the sampled loop of the paper's LQR is unstable below about 320 Hz"),
+        (["--altitude", "0.21"], "--altitude 0.21: must be above 0.256 m"),
+        (["--altitude", "0"], "--altitude 0: must be above 0.256 m"),
+        (["--altitude", "-1"], "--altitude -1: must be above 0.256 m"),
+        (["--at", "nan", "--fail", "1"], "--at nan: the kill must lie within the flight"),
+        (["--motor-tau", "-0.01"], "--motor-tau -0.01: must be a finite number >= 0"),
+        (["--rotor-inertia", "inf"], "--rotor-inertia inf: must be a finite number >= 0"),
+        (["--record-rate", "300"], "--record-rate 300: must divide the control rate 1000 Hz"),
+        (["--duration", "1e6", "--max-record-mb", "100"], "--duration 1e+06: the record would need"),
+        (["--max-record-mb", "0"], "--max-record-mb 0: must be a finite number > 0"),
+        (["--video", "/nonexistent-dir/x.mp4"], "folder '/nonexistent-dir' does not exist"),
+        (["--video", "out.avi"], "--video 'out.avi': must end in .mp4"),
+        (["--log", "out.txt", "--no-video"], "--log 'out.txt': must end in .npz or .csv"),
+        (["--width", "5"], "--width and --height must be between 16 and 4096 pixels"),
+        (["--fps", "0"], "--fps 0: must be between 1 and 240 frames per second"),
         (["--frobnicate"], "unrecognized arguments"),
     ],
 )
@@ -79,7 +92,7 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, argv, msg):
     err = capsys.readouterr().err
     assert msg in err, err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert list(tmp_path.rglob("*.*")) == []
+    assert list(tmp_path.iterdir()) == []  # not even the default videos/ folder
 
 
 def test_unwritable_video_folder(tmp_path, capsys):
@@ -103,3 +116,31 @@ def test_unwritable_video_folder(tmp_path, capsys):
 def test_six_failed_is_fine_but_hopeless(capsys):
     assert main(["--fail", "1,2,3,4,5,6", "--duration", "3", "--no-video", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["verdict"] == "lost"
+
+
+def test_short_healthy_flight_is_not_refused(capsys):
+    """The default kill time (2 s) does not apply to a healthy 1 s flight: nothing names --at."""
+    assert main(["--duration", "1", "--no-video", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["verdict"] == "recovered" and out["horizon_s"] == 1.0
+
+
+def test_verdict_has_a_horizon_and_says_when_the_spin_still_grows(capsys):
+    """Case 5 without yaw damping: yaw-sacrificed over the 6 s flown, the yaw rate still growing
+    (the residual torque -0.090 N m of Eq 29 accelerates yaw at a constant rate); the healthy
+    vehicle's does not grow."""
+    assert main(["--fail", "1,3,5", "--duration", "6", "--no-video", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["verdict"] == "yaw_sacrificed" and out["horizon_s"] == 6.0 and out["yaw_rate_growing"] is True
+    assert out["metrics"]["max_position_error_m"] < 0.01  # README: position held to < 1 cm
+    assert main(["--duration", "6", "--no-video", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["yaw_rate_growing"] is False
+
+
+def test_motor_tau_and_rotor_inertia_reach_the_flight(capsys):
+    """--motor-tau and --rotor-inertia set HexParams: a 50 ms motor lag raises the tilt after motor 1 fails."""
+    assert main(["--fail", "1", "--duration", "4", "--no-video", "--json"]) == 0
+    fast = json.loads(capsys.readouterr().out)["metrics"]["max_tilt_deg"]
+    argv = ["--fail", "1", "--duration", "4", "--no-video", "--json", "--motor-tau", "0.05", "--rotor-inertia", "3e-5"]
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["metrics"]["max_tilt_deg"] > fast

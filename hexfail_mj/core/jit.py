@@ -1,9 +1,14 @@
 """The one way the core compiles a function.
 
-``nopython`` and cached on disk (numba's ``__pycache__`` beside the source
-or, where that is read-only, its per-user cache; ``NUMBA_CACHE_DIR``
-overrides both); ``nogil`` so that a campaign's kernel can run beside
-MuJoCo's threads. No kernel allocates: every array is made in Python and
+``nopython`` and cached on disk, ``nogil`` so that a campaign's kernel can
+run beside MuJoCo's threads.
+
+The cache lives in ``$NUMBA_CACHE_DIR/hexfail_mj-<hash>`` (by default
+``~/.cache/hexfail_mj/numba-<hash>``, or ``$XDG_CACHE_HOME``), where the hash
+is that of the core's sources: numba checks only the timestamp of the file
+that defines a function, not of the kernels it calls from other files, so a
+cache beside the sources would keep machine code of a changed kernel. A
+read-only installation is no obstacle. No kernel allocates: every array is made in Python and
 passed in, so numba's reference counting (NRT) is switched off. With it,
 each array view and each array member of a NamedTuple passed between
 kernels costs an atomic increment and decrement, which measured five times
@@ -12,13 +17,39 @@ the arithmetic of a control step (0.8 us against 0.15 us).
 
 from __future__ import annotations
 
+import hashlib
+import os
 import sys
+from pathlib import Path
 
+import numba
 from numba import njit
 
-__all__ = ["kernel", "announce_compile"]
+__all__ = ["kernel", "announce_compile", "CACHE_DIR"]
 
-kernel = njit(cache=True, nogil=True, _nrt=False)
+
+def _cache_dir() -> str:
+    sources = sorted(Path(__file__).parent.glob("*.py"))
+    digest = hashlib.sha256(b"".join(f.read_bytes() for f in sources) + numba.__version__.encode()).hexdigest()[:16]
+    base = os.environ.get("NUMBA_CACHE_DIR")
+    if base:
+        return os.path.join(base, f"hexfail_mj-{digest}")
+    xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(xdg, "hexfail_mj", f"numba-{digest}")
+
+
+#: Where the core's machine code is cached.
+CACHE_DIR = _cache_dir()
+
+
+def kernel(fn):
+    """Compile ``fn`` as a core kernel: nopython, nogil, no NRT, cached in :data:`CACHE_DIR`."""
+    saved = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = CACHE_DIR  # read once, when the dispatcher's cache is made
+    try:
+        return njit(cache=True, nogil=True, _nrt=False)(fn)
+    finally:
+        numba.config.CACHE_DIR = saved
 
 
 def _cached_on_disk(dispatcher) -> bool:

@@ -9,8 +9,9 @@ rate it records at), every run of a campaign in
 (:mod:`hexfail_mj.results.metrics`) are read off that row, so a flight and a
 campaign run are judged by the same arithmetic.
 
-The first sample is the reference: the deviation after the kill is measured
-from the state at the kill, not from a start offset still decaying. The
+The first sample is the reference: the state at the kill is kept, so that
+the deviation the failure caused (the growth of the position error beyond
+its value at the kill) is told apart from a start offset still decaying. The
 heading is unwrapped sample to sample, so a spin of many turns counts as such.
 The *tail* (from ``tail_start_s``) is where a recovered heading must have
 settled; ``growth_ref_s`` is the time whose yaw rate the final one is compared
@@ -29,7 +30,7 @@ __all__ = ["ACC_SIZE", "new_accumulators", "accumulate", "reduce_samples", "redu
 
 # Accumulator slots (one row per run)
 N_SAMPLES = 0
-MAX_DEV2 = 1  # max |p - p_ref|^2 [m^2]
+MAX_ERR2 = 1  # max |p - setpoint|^2 [m^2]
 MIN_COS_TILT = 2  # min cos(tilt) = R_33
 PEAK_OMEGA = 3  # peak produced rotor speed [rad/s]
 SAT_SAMPLES = 4  # control samples with a clipped command
@@ -73,10 +74,10 @@ def accumulate(acc, t, x, cos_tilt, omega, saturated, setpoint, tail_start_s, gr
         acc[PSI_UNWRAPPED] += _wrap(x[5] - acc[PSI_LAST])
     acc[PSI_LAST] = x[5]
     acc[N_SAMPLES] += 1.0
-    e0, e1, e2 = x[0] - acc[REF_X], x[1] - acc[REF_X + 1], x[2] - acc[REF_X + 2]
-    dev2 = e0 * e0 + e1 * e1 + e2 * e2
-    if dev2 > acc[MAX_DEV2]:
-        acc[MAX_DEV2] = dev2
+    e0, e1, e2 = x[0] - setpoint[0], x[1] - setpoint[1], x[2] - setpoint[2]
+    err2 = e0 * e0 + e1 * e1 + e2 * e2
+    if err2 > acc[MAX_ERR2]:
+        acc[MAX_ERR2] = err2
     if cos_tilt < acc[MIN_COS_TILT]:
         acc[MIN_COS_TILT] = cos_tilt
     for j in range(omega.shape[0]):

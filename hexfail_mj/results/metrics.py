@@ -86,8 +86,9 @@ def speed(x: np.ndarray) -> np.ndarray:
 def metrics_from_accumulators(acc: np.ndarray, setpoint, period_s: float, horizon_s: float) -> dict:
     """The metrics of one flight from its reductions (a row of :mod:`hexfail_mj.core.reduce`).
 
-    Keys (SI units): ``max_position_error_m`` (deviation from the state at the
-    kill), ``final_position_error_m`` (from the setpoint), ``final_speed_m_s``,
+    Keys (SI units): ``max_position_error_m`` (the deviation the failure
+    caused: how far the position error grew beyond its value at the kill),
+    ``final_position_error_m`` (from the setpoint), ``final_speed_m_s``,
     ``max_tilt_deg``, ``final_yaw_rate_rad_s``, ``max_yaw_rate_rad_s``,
     ``yaw_rate_growing``, ``final_heading_error_rad``,
     ``tail_heading_error_rad`` (max over the tail), ``tail_heading_change_rad``,
@@ -98,8 +99,9 @@ def metrics_from_accumulators(acc: np.ndarray, setpoint, period_s: float, horizo
     ref = acc[r.REF_X : r.REF_X + 12]
     last = acc[r.LAST_X : r.LAST_X + 12]
     r_end, r_ref = float(last[11]), float(acc[r.R_GROWTH_REF])
+    kill_err = float(position_error(ref, setpoint))
     return {
-        "max_position_error_m": math.sqrt(acc[r.MAX_DEV2]),
+        "max_position_error_m": max(0.0, math.sqrt(acc[r.MAX_ERR2]) - kill_err),
         "final_position_error_m": float(position_error(last, setpoint)),
         "final_speed_m_s": float(speed(last)),
         "max_tilt_deg": math.degrees(math.acos(min(1.0, max(-1.0, acc[r.MIN_COS_TILT])))),
@@ -111,7 +113,7 @@ def metrics_from_accumulators(acc: np.ndarray, setpoint, period_s: float, horizo
         "tail_heading_change_rad": abs(float(acc[r.PSI_UNWRAPPED] - acc[r.TAIL_PSI0])),
         "peak_rotor_speed_rad_s": float(acc[r.PEAK_OMEGA]),
         "saturated_s": float(acc[r.SAT_SAMPLES] * period_s),
-        "kill_position_error_m": float(position_error(ref, setpoint)),
+        "kill_position_error_m": kill_err,
         "kill_tilt_deg": float(tilt_deg(ref)),
         "kill_yaw_rate_rad_s": float(ref[11]),
         "horizon_s": float(horizon_s),
