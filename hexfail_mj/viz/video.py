@@ -1,21 +1,71 @@
-"""Offscreen video of a flight record (OSMesa by default, EGL as fallback).
+"""Offscreen video of a flight record, streamed to ffmpeg frame by frame.
 
-``MUJOCO_GL`` must be set before mujoco is imported; :func:`ensure_gl`
-does that (osmesa unless the user chose) and explains what to install when
-the library is missing. Frames are taken at simulation times k / fps from
-the record; the failed rotors turn red from the kill on; a HUD shows time,
-failed motors, yaw rate and, at the end, the verdict.
+Frames are taken at simulation times k / fps from the record (see
+:func:`video_timeline`). Each shows the vehicle from a camera that follows
+it, backing off as it drifts so that the setpoint stays in view
+(:func:`camera_framing`), with:
+
+* the failed rotors red from the kill on;
+* the setpoint (a magenta ball, a line down to the floor, and a line from
+  the vehicle to it), so that a drifting vehicle does not look like a hover;
+* a fading cyan trail of the last :data:`TRAIL_S` seconds of the path;
+* a heading arrow (yellow) and behind it a fading fan over the angle the
+  vehicle turned during the last frame interval, so that the sense and the
+  speed of a spin read at any rate, even where the vehicle itself strobes;
+* a HUD: time, failed motors, controller switch, position error about the
+  setpoint (NED) and yaw rate; over the last :data:`VERDICT_S` seconds a
+  verdict banner (the last frame is held when the flight ended too soon
+  after the kill to show it that long).
+
+The OpenGL context is opened here for the backend in ``MUJOCO_GL`` (which
+``import hexfail_mj`` sets on a headless machine), not by mujoco's import, so
+rendering works whichever of mujoco and hexfail_mj was imported first.
 """
 
 from __future__ import annotations
 
-import ctypes.util
+import dataclasses
+import importlib
+import math
 import os
 import sys
 import time
 from pathlib import Path
 
-__all__ = ["ensure_gl", "GLUnavailableError", "render_video", "frame_times"]
+from . import backends
+
+__all__ = [
+    "ensure_gl",
+    "GLUnavailableError",
+    "render_video",
+    "iter_frames",
+    "frame_times",
+    "video_timeline",
+    "hud_text",
+    "verdict_banner",
+    "scene_decorations",
+    "camera_framing",
+    "Decoration",
+    "VERDICT_S",
+    "TRAIL_S",
+]
+
+#: How long the verdict is shown at the end of a video [s].
+VERDICT_S = 2.0
+#: Length of the fading trail [s].
+TRAIL_S = 3.0
+#: Trail samples per second of flight.
+TRAIL_HZ = 10.0
+#: Most triangles in the heading fan.
+FAN_MAX_TRIANGLES = 24
+
+SETPOINT_RGBA = (1.0, 0.0, 1.0, 0.9)
+TRAIL_RGBA = (0.0, 0.9, 1.0, 0.9)
+HEADING_RGBA = (1.0, 0.9, 0.0, 1.0)
+FAILED_RGBA = (0.85, 0.0, 0.0, 0.95)
+VERDICT_COLOURS = {"recovered": (90, 230, 90), "yaw_sacrificed": (255, 190, 40), "lost": (255, 70, 60)}
+
+_GL_OFF = ("disable", "disabled", "off", "false", "0")
 
 
 class GLUnavailableError(RuntimeError):
@@ -23,25 +73,49 @@ class GLUnavailableError(RuntimeError):
 
 
 def ensure_gl() -> str:
-    """Choose MUJOCO_GL (osmesa unless set) and check that it can load.
+    """Choose ``MUJOCO_GL`` if unset (see :mod:`hexfail_mj.viz.backends`) and check it can work.
 
-    Must run before the first ``import mujoco`` in the process to take effect
-    (the CLI calls it first thing).
+    Returns
+    -------
+    str
+        The backend :func:`render_video` will open: "osmesa", "egl", "cgl" (macOS) or "glfw".
+
+    Raises
+    ------
+    GLUnavailableError
+        With a one-line reason naming ``MUJOCO_GL`` and what to install.
     """
-    backend = os.environ.get("MUJOCO_GL")
-    if backend is None:
-        if ctypes.util.find_library("OSMesa"):
-            backend = "osmesa"
-        elif ctypes.util.find_library("EGL"):
-            backend = "egl"
-        else:
-            raise GLUnavailableError("no offscreen OpenGL: install OSMesa (Debian: apt-get install libosmesa6) or EGL")
-        os.environ["MUJOCO_GL"] = backend
-        if backend == "osmesa":
-            os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
-    if backend == "osmesa" and not ctypes.util.find_library("OSMesa"):
-        raise GLUnavailableError("MUJOCO_GL=osmesa but libOSMesa is missing: apt-get install libosmesa6")
-    return backend
+    backend = (backends.choose_gl_backend() or "glfw").lower().strip()
+    if backend in _GL_OFF:
+        raise GLUnavailableError(f"MUJOCO_GL={backend} turns rendering off: unset it or set MUJOCO_GL=osmesa")
+    if backend == "osmesa" and not backends.has_library("OSMesa"):
+        raise GLUnavailableError(
+            "MUJOCO_GL=osmesa but libOSMesa is missing: apt-get install libosmesa6 (or set MUJOCO_GL=egl)"
+        )
+    if backend == "egl" and not backends.has_library("EGL"):
+        raise GLUnavailableError("MUJOCO_GL=egl but libEGL is missing: apt-get install libegl1 (or MUJOCO_GL=osmesa)")
+    if backend in ("osmesa", "egl", "cgl"):
+        return backend
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise GLUnavailableError(
+            f"MUJOCO_GL={backend or 'glfw'} needs a display, and DISPLAY is unset: set MUJOCO_GL=osmesa"
+        )
+    return "glfw"
+
+
+def _open_gl_context(backend: str, width: int, height: int):
+    """A current OpenGL context of ``backend``, whatever backend mujoco picked at its import."""
+    try:
+        cls = importlib.import_module(f"mujoco.{backend}").GLContext
+        ctx = cls(width, height)
+        ctx.make_current()
+    except Exception as e:  # ImportError, RuntimeError, GLError: all mean "no context"
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise GLUnavailableError(f"MUJOCO_GL={backend}: cannot open an OpenGL context ({msg})") from None
+    return ctx
+
+
+# --------------------------------------------------------------------- timeline
 
 
 def frame_times(duration_s: float, fps: float):
@@ -52,20 +126,375 @@ def frame_times(duration_s: float, fps: float):
     return np.arange(n) / fps
 
 
-def _hud(rec, t: float, verdict_text: str | None) -> str:
+def _event_time(rec, name: str) -> float | None:
+    for t, n, _ in rec.events:
+        if n == name:
+            return float(t)
+    return None
+
+
+def _kill_time(rec) -> float | None:
+    t = _event_time(rec, "kill")
+    if t is None and rec.config.failed:
+        t = float(rec.config.at_s)
+    return t
+
+
+def video_timeline(rec, fps: float, verdict_s: float = VERDICT_S):
+    """Frame times and where the verdict shows.
+
+    The verdict shows on the frames of the last ``verdict_s`` seconds of the
+    flight, but never before the kill; when that leaves fewer than
+    ``round(verdict_s * fps)`` frames (a flight that ended soon after the kill,
+    or a short one), the flight's last instant is held until it has shown
+    that many.
+
+    Returns
+    -------
+    t : ndarray (F,)
+        Simulation time of each frame [s] (the held frames all show the end, ``rec.t_s[-1]``).
+    verdict : ndarray (F,) of bool
+    """
     import numpy as np
 
-    i = min(int(np.searchsorted(rec.t_s, t, side="right")) - 1, len(rec.t_s) - 1)
-    failed = ",".join(str(j + 1) for j in rec.config.failed) or "none"
-    dead = rec.config.failed and t >= rec.config.at_s
-    lines = [
-        f"t = {t:5.2f} s",
-        f"failed: {failed}" + ("" if not rec.config.failed else (" (dead)" if dead else f" at {rec.config.at_s:g} s")),
-        f"yaw rate {rec.x[i, 11]:+7.2f} rad/s",
+    t_end = float(rec.t_s[-1])
+    t = frame_times(t_end, fps)
+    on = t > t_end - verdict_s + 1e-9
+    kill = _kill_time(rec)
+    if kill is not None:
+        on &= t >= kill - 1e-9
+    hold = max(0, int(round(verdict_s * fps)) - int(on.sum()))
+    return np.concatenate([t, np.full(hold, t_end)]), np.concatenate([on, np.ones(hold, bool)])
+
+
+# -------------------------------------------------------------------------- HUD
+
+
+def _index(rec, t: float) -> int:
+    import numpy as np
+
+    return min(max(int(np.searchsorted(rec.t_s, t + 1e-9, side="right")) - 1, 0), len(rec.t_s) - 1)
+
+
+def hud_text(rec, t: float) -> str:
+    """The HUD at simulation time ``t``: time, failure, controller, position error, yaw rate.
+
+    Motors are numbered 1-6; the position error is the position minus the
+    setpoint [m], north, east and down; the yaw rate is the paper's body
+    rate r [rad/s] (positive: clockwise seen from above).
+    """
+    i = _index(rec, t)
+    x = rec.x[i]
+    failed = ",".join(str(j + 1) for j in rec.config.failed)
+    kill = _kill_time(rec)
+    if not failed:
+        fail_line = "no motor failure"
+    elif t + 1e-9 >= kill:
+        fail_line = f"motor{'s' if len(rec.config.failed) > 1 else ''} {failed} dead since {kill:.2f} s"
+    else:
+        fail_line = f"motor{'s' if len(rec.config.failed) > 1 else ''} {failed} fail at {kill:.2f} s"
+    switch = _event_time(rec, "switch")
+    if switch is None:
+        ctrl_line = "controller: healthy"
+    elif t + 1e-9 >= switch:
+        ctrl_line = f"controller: switched at {switch:.2f} s"
+    else:
+        ctrl_line = f"controller: healthy (switch at {switch:.2f} s)"
+    e = [float(x[k] - rec.setpoint[k]) for k in range(3)]
+    r = float(x[11])
+    sense = "" if abs(r) < 0.05 else (", clockwise" if r > 0 else ", anticlockwise")  # FRD: r > 0 turns nose right
+    return "\n".join(
+        [
+            f"t = {t:5.2f} s",
+            fail_line,
+            ctrl_line,
+            f"pos error {math.sqrt(sum(v * v for v in e)):6.3f} m  (N {e[0]:+.2f} E {e[1]:+.2f} D {e[2]:+.2f})",
+            f"yaw rate {r:+7.2f} rad/s ({abs(r) / (2 * math.pi):.1f} rev/s{sense})",
+        ]
+    )
+
+
+def verdict_banner(rec, verdict_text: str) -> str:
+    """The verdict line: verdict, and why and when the flight ended if it ended early."""
+    if rec.end_reason and rec.end_reason != "duration":
+        return f"verdict: {verdict_text} ({rec.end_reason.replace('_', ' ')} at {float(rec.t_s[-1]):.2f} s)"
+    return f"verdict: {verdict_text}"
+
+
+# ---------------------------------------------------------------- scene overlay
+
+
+@dataclasses.dataclass(frozen=True)
+class Decoration:
+    """A visual aid added to the MuJoCo scene, in MuJoCo world coordinates (z up) [m].
+
+    Attributes
+    ----------
+    kind : str
+        "setpoint", "setpoint_drop", "error", "trail", "heading" or "fan".
+    geom : str
+        "sphere" (``points`` its centre, ``size`` its radius [m]), "line"
+        (two points, ``size`` its width [px]), "arrow" (two points, ``size``
+        its shaft radius [m]) or "triangle" (three points).
+    points : tuple of (x, y, z) tuples
+    size : float
+    rgba : tuple of 4 floats
+    """
+
+    kind: str
+    geom: str
+    points: tuple
+    size: float
+    rgba: tuple
+
+
+def _world(ned) -> tuple:
+    """NED point (paper) to MuJoCo world (x north, y west, z up)."""
+    return (float(ned[0]), -float(ned[1]), -float(ned[2]))
+
+
+def _psi_unwrapped(rec):
+    import numpy as np
+
+    return np.unwrap(rec.x[:, 5])
+
+
+#: Height of the heading arrow and fan above the body origin (the rotor discs are at 0.06 m) [m].
+ARROW_LIFT_M = 0.1
+ARROW_LENGTH_M = 0.85
+FAN_RADIUS_M = 0.8
+#: Largest angle of one fan triangle [rad].
+FAN_STEP_RAD = math.radians(15)
+
+
+def scene_decorations(rec, t: float, fps: float, trail_s: float = TRAIL_S, psi_unwrapped=None) -> list[Decoration]:
+    """The setpoint marker, the trail, and the heading arrow and fan at simulation time ``t``.
+
+    The fan spans the heading change over the last frame interval (at most
+    one turn), from opaque at the arrow to faint: a motion blur that shows
+    the sense and the speed of a spin however it aliases at the frame rate.
+
+    Parameters
+    ----------
+    rec : FlightRecord
+    t : float
+        Simulation time [s].
+    fps : float
+        Frame rate [1/s].
+    trail_s : float
+        Trail length [s]; the trail's alpha fades linearly with age.
+    psi_unwrapped : ndarray (N,), optional
+        ``numpy.unwrap(rec.x[:, 5])``, to compute it once per video.
+    """
+    import numpy as np
+
+    psi_u = _psi_unwrapped(rec) if psi_unwrapped is None else psi_unwrapped
+    i = _index(rec, t)
+    pos = tuple(float(v) for v in rec.qpos[i, :3])
+    sp = _world(rec.setpoint[:3])
+    out = [
+        Decoration("setpoint", "sphere", (sp,), 0.05, SETPOINT_RGBA),
+        Decoration("setpoint_drop", "line", (sp, (sp[0], sp[1], 0.0)), 2.0, SETPOINT_RGBA[:3] + (0.5,)),
     ]
+    if math.dist(pos, sp) > 0.02:
+        out.append(Decoration("error", "line", (pos, sp), 2.0, SETPOINT_RGBA[:3] + (0.8,)))
+    # trail: samples every 1/TRAIL_HZ back to trail_s ago; segments shorter than 2 mm are left out
+    ages = np.arange(0.0, trail_s + 1e-9, 1.0 / TRAIL_HZ)
+    ages = ages[t - ages >= float(rec.t_s[0]) - 1e-9]
+    if len(ages) > 1:
+        idx = np.clip(np.searchsorted(rec.t_s, t - ages + 1e-9, side="right") - 1, 0, len(rec.t_s) - 1)
+        pts = rec.qpos[idx, :3].tolist()
+        pts[0] = list(pos)
+        k0 = 0
+        for k in range(1, len(pts)):
+            if math.dist(pts[k0], pts[k]) >= 0.002:
+                a = TRAIL_RGBA[3] * (1.0 - ages[k0] / trail_s)
+                seg = (tuple(pts[k0]), tuple(pts[k]))
+                out.append(Decoration("trail", "line", seg, 3.0, TRAIL_RGBA[:3] + (a,)))
+                k0 = k
+    # heading: the nose direction in the horizontal plane, above the rotor discs
+    centre = (pos[0], pos[1], pos[2] + ARROW_LIFT_M)
+
+    def tip(psi, length):  # NED heading psi -> MuJoCo world (x north, y west)
+        return (centre[0] + length * math.cos(psi), centre[1] - length * math.sin(psi), centre[2])
+
+    psi_now = float(psi_u[i])
+    out.append(Decoration("heading", "arrow", (centre, tip(psi_now, ARROW_LENGTH_M)), 0.012, HEADING_RGBA))
+    swept = psi_now - float(psi_u[_index(rec, t - 1.0 / fps)])
+    swept = max(-2 * math.pi, min(2 * math.pi, swept))
+    n = min(FAN_MAX_TRIANGLES, math.ceil(abs(swept) / FAN_STEP_RAD))
+    if abs(swept) > math.radians(3):
+        for k in range(n):
+            f0, f1 = k / n, (k + 1) / n
+            a = 0.05 + 0.55 * (1.0 - f0)
+            tri = (centre, tip(psi_now - f0 * swept, FAN_RADIUS_M), tip(psi_now - f1 * swept, FAN_RADIUS_M))
+            out.append(Decoration("fan", "triangle", tri, 0.0, HEADING_RGBA[:3] + (a,)))
+    return out
+
+
+def _add_decorations(mujoco, scn, decorations) -> None:
+    import numpy as np
+
+    eye = np.eye(3).ravel()
+    zero3 = np.zeros(3)
+    types = {
+        "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+        "line": mujoco.mjtGeom.mjGEOM_LINE,
+        "arrow": mujoco.mjtGeom.mjGEOM_ARROW,
+        "triangle": mujoco.mjtGeom.mjGEOM_TRIANGLE,
+    }
+    for d in decorations:
+        if scn.ngeom >= scn.maxgeom:
+            return
+        g = scn.geoms[scn.ngeom]
+        rgba = np.asarray(d.rgba, dtype=np.float32)
+        kind = types[d.geom]
+        if d.geom == "sphere":
+            mujoco.mjv_initGeom(g, kind, np.full(3, d.size), np.asarray(d.points[0]), eye, rgba)
+        elif d.geom == "triangle":
+            # the triangle spans size[0] along the frame's x and size[1] along its y:
+            # a (non-orthonormal) frame whose x and y point at the two far corners
+            apex, p1, p2 = (np.asarray(p) for p in d.points)
+            e1, e2 = p1 - apex, p2 - apex
+            l1, l2 = float(np.linalg.norm(e1)), float(np.linalg.norm(e2))
+            normal = np.cross(e1, e2)
+            normal /= max(float(np.linalg.norm(normal)), 1e-12)
+            mat = np.column_stack([e1 / l1, e2 / l2, normal]).ravel()
+            mujoco.mjv_initGeom(g, kind, np.array([l1, l2, 0.0]), apex, mat, rgba)
+        else:
+            mujoco.mjv_initGeom(g, kind, zero3, zero3, eye, rgba)
+            mujoco.mjv_connector(g, kind, d.size, np.asarray(d.points[0]), np.asarray(d.points[1]))
+        g.category = mujoco.mjtCatBit.mjCAT_DECOR
+        g.emission = 0.5
+        scn.ngeom += 1
+
+
+# ------------------------------------------------------------------------ frames
+
+#: The view of the model's ``trackcom`` camera (behind the right of the vehicle, looking down).
+CAMERA_AZIMUTH_DEG = 45.0
+CAMERA_ELEVATION_DEG = -30.0
+CAMERA_DISTANCE_M = 2.6
+CAMERA_FOVY_DEG = 55.0
+
+
+def camera_framing(vehicle, setpoint) -> tuple[tuple, float]:
+    """Camera target and distance that keep both the vehicle and the setpoint in view.
+
+    Parameters
+    ----------
+    vehicle, setpoint : 3 floats
+        MuJoCo world positions [m].
+
+    Returns
+    -------
+    lookat : tuple of 3 floats
+        Midway between them.
+    distance : float
+        :data:`CAMERA_DISTANCE_M` plus 1.1 times their distance [m].
+    """
+    v = [float(c) for c in vehicle]
+    s = [float(c) for c in setpoint]
+    return tuple((a + b) / 2 for a, b in zip(v, s, strict=True)), CAMERA_DISTANCE_M + 1.1 * math.dist(v, s)
+
+
+def iter_frames(
+    rec, width: int = 640, height: int = 480, fps: float = 30.0, verdict_text: str | None = None, model=None
+):
+    """Render the video's frames one by one.
+
+    The frames are those of :func:`frame_times`, and, with a ``verdict_text``,
+    those of :func:`video_timeline` (verdict banner, end held).
+
+    Yields
+    ------
+    t : float
+        Simulation time of the frame [s].
+    frame : ndarray (height, width, 3) of uint8
+        The frame, a view into a buffer that the next frame overwrites (copy it to keep it).
+
+    The OpenGL context is freed when the generator is exhausted or closed.
+    ``model`` (from :func:`hexfail_mj.sim.model.load_model`) has its rotor
+    colours changed while rendering and restored afterwards.
+    """
+    backend = ensure_gl()
+    import mujoco
+    import numpy as np
+
+    from ..sim.model import load_model
+
+    model = model or load_model(rec.config.params, rec.config.layout)
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+    model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+    data = mujoco.MjData(model)
+    n = rec.config.layout.n_rotors
+    disc_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"disc{i + 1}") for i in range(n)]
+    saved_matid = model.geom_matid[disc_ids].copy()
+    saved_rgba = model.geom_rgba[disc_ids].copy()
+    saved_fovy = float(model.vis.global_.fovy)
+    sp_world = _world(rec.setpoint[:3])
+    # spin colours from the flown layout (the XML's are the paper's PNPNPN)
+    spin_mat = {1: model.mat("ccw").id, -1: model.mat("cw").id}
+    normal_mat = [spin_mat[s] for s in rec.config.layout.spin]
+    kill = _kill_time(rec)
     if verdict_text:
-        lines.append(f"verdict: {verdict_text}")
-    return "\n".join(lines)
+        t_frames, verdict_on = video_timeline(rec, fps)
+    else:
+        t_frames = frame_times(float(rec.t_s[-1]), fps)
+        verdict_on = np.zeros(len(t_frames), bool)
+    psi_u = _psi_unwrapped(rec)
+    banner = verdict_banner(rec, verdict_text) if verdict_text else None
+    banner_rgb = VERDICT_COLOURS.get(verdict_text or "", (255, 255, 255))
+
+    ctx = _open_gl_context(backend, width, height)
+    con = None
+    try:
+        con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, con)
+        scn = mujoco.MjvScene(model, maxgeom=model.ngeom + 200)
+        # speed (DEVELOPERS.md): no shadows, reflections, haze or sky
+        for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_HAZE", "mjRND_SKYBOX"):
+            scn.flags[getattr(mujoco.mjtRndFlag, flag)] = False
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.azimuth, cam.elevation = CAMERA_AZIMUTH_DEG, CAMERA_ELEVATION_DEG
+        model.vis.global_.fovy = CAMERA_FOVY_DEG
+        opt = mujoco.MjvOption()
+        rect = mujoco.MjrRect(0, 0, width, height)
+        raw = np.empty((height, width, 3), dtype=np.uint8)
+        frame = raw[::-1]  # OpenGL rows run bottom-up: draw on, and hand out, the flipped view
+        dead_shown = None
+        for t, on in zip(t_frames.tolist(), verdict_on.tolist(), strict=True):
+            i = _index(rec, t)
+            data.qpos[:7] = rec.qpos[i]
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_camlight(model, data)
+            cam.lookat[:], cam.distance = camera_framing(rec.qpos[i, :3], sp_world)
+            dead = kill is not None and t + 1e-9 >= kill
+            if dead != dead_shown:
+                for k, g in enumerate(disc_ids):
+                    if dead and k in rec.config.failed:
+                        model.geom_matid[g] = -1
+                        model.geom_rgba[g] = FAILED_RGBA
+                    else:
+                        model.geom_matid[g] = normal_mat[k]
+                        model.geom_rgba[g] = saved_rgba[k]
+                dead_shown = dead
+            mujoco.mjv_updateScene(model, data, opt, None, cam, mujoco.mjtCatBit.mjCAT_ALL, scn)
+            _add_decorations(mujoco, scn, scene_decorations(rec, t, fps, psi_unwrapped=psi_u))
+            mujoco.mjr_render(rect, scn, con)
+            mujoco.mjr_readPixels(raw, None, rect, con)
+            _overlay(frame, hud_text(rec, t))
+            if on and banner:
+                _banner(frame, banner, banner_rgb)
+            yield t, frame
+    finally:
+        if con is not None:
+            con.free()
+        ctx.free()
+        model.geom_matid[disc_ids] = saved_matid
+        model.geom_rgba[disc_ids] = saved_rgba
+        model.vis.global_.fovy = saved_fovy
 
 
 def render_video(
@@ -77,102 +506,92 @@ def render_video(
     verdict_text: str | None = None,
     model=None,
 ) -> dict[str, float]:
-    """Write the record as an mp4; returns wall times {render_s, encode_s, frames}.
+    """Write the record as an mp4, streaming each frame to the encoder as it is rendered.
 
+    Memory does not grow with the video's length: one frame is held at a
+    time. The file is written to a temporary name beside ``path`` and renamed
+    when complete, so an interrupted render leaves no partial video.
 
+    Edges are not anti-aliased by default (``offsamples="0"`` in scene.xml):
+    on OSMesa's llvmpipe, 4x multisampling nearly doubles the rendering
+    (a 10 s video at 640x480: 8.5 s instead of 4.7 s on two cores). For
+    smooth edges at that cost, pass a ``model`` with
+    ``model.vis.quality.offsamples = 4``.
 
-    The file is written to a temporary name beside ``path`` and renamed when
-    complete, so an interrupted render leaves no partial video.
+    Returns
+    -------
+    dict
+        ``render_s`` (wall time rendering, HUD included), ``encode_s`` (wall
+        time waiting for the encoder, mostly its final flush; encoding
+        otherwise runs beside the rendering) and ``frames``.
     """
-    ensure_gl()
-    import imageio_ffmpeg
-    import mediapy
-    import mujoco
-    import numpy as np
-
-    from ..sim.model import load_model
+    import mediapy  # pointed at an ffmpeg by ``import hexfail_mj`` (backends.ffmpeg_for_mediapy)
 
     path = Path(path)
-    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    model = model or load_model(rec.config.params, rec.config.layout)
-    model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
-    model.vis.global_.offheight = max(model.vis.global_.offheight, height)
-    data = mujoco.MjData(model)
-    disc_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"disc{i + 1}") for i in range(6)]
-    failed_rgba = np.array([0.85, 0.0, 0.0, 0.95])
-    # spin colours from the flown layout (the XML's are the paper's PNPNPN)
-    spin_mat = {1: model.mat("ccw").id, -1: model.mat("cw").id}
-    normal_mat = [spin_mat[s] for s in rec.config.layout.spin]
-    normal_rgba = model.geom_rgba[disc_ids].copy()
-    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "trackcom")
-    t_frames = frame_times(float(rec.t_s[-1]), fps)
-    opt = mujoco.MjvOption()
     tmp = path.with_name(f".{path.stem}.tmp.{os.getpid()}{path.suffix}")
-    frames = np.empty((len(t_frames), height, width, 3), dtype=np.uint8)
-    t0 = time.perf_counter()
-    # Rendering first, encoding after: llvmpipe (OSMesa) renders on every core,
-    # so an ffmpeg running alongside would only slow it down.
-    with mujoco.Renderer(model, height=height, width=width) as renderer:
-        # speed (DEVELOPERS.md): no shadows, reflections, haze or sky
-        # (offsamples=0 in scene.xml turns multisampling off)
-        for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_HAZE", "mjRND_SKYBOX"):
-            renderer.scene.flags[getattr(mujoco.mjtRndFlag, flag)] = False
-        for j, t in enumerate(t_frames):
-            i = min(int(np.searchsorted(rec.t_s, t, side="right")) - 1, len(rec.t_s) - 1)
-            data.qpos[:7] = rec.qpos[i]
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_comPos(model, data)  # trackcom cameras follow subtree_com
-            mujoco.mj_camlight(model, data)
-            dead = bool(rec.config.failed) and t >= rec.config.at_s
-            for k, g in enumerate(disc_ids):
-                if dead and k in rec.config.failed:
-                    model.geom_matid[g] = -1
-                    model.geom_rgba[g] = failed_rgba
-                else:
-                    model.geom_matid[g] = normal_mat[k]
-                    model.geom_rgba[g] = normal_rgba[k]
-            renderer.update_scene(data, camera=cam, scene_option=opt)
-            renderer.render(out=frames[j])
-            _overlay(frames[j], _hud(rec, t, verdict_text if j == len(t_frames) - 1 else None))
-    t1 = time.perf_counter()
-    tmp = path.with_name(f".{path.stem}.tmp.{os.getpid()}{path.suffix}")
+    n = 0
+    t_render = t_encode = 0.0
+    frames = iter_frames(rec, width, height, fps, verdict_text, model)
     try:
-        mediapy.write_video(tmp, frames, fps=fps, ffmpeg_args=["-preset", "veryfast"])
+        t0 = time.perf_counter()
+        item = next(frames, None)  # opens the OpenGL context: a GL error comes before ffmpeg starts
+        with mediapy.VideoWriter(tmp, (height, width), fps=fps, ffmpeg_args=["-preset", "veryfast"]) as writer:
+            while item is not None:
+                t1 = time.perf_counter()
+                writer.add_image(item[1])
+                t2 = time.perf_counter()
+                t_render += t1 - t0
+                t_encode += t2 - t1
+                n += 1
+                t0 = t2
+                item = next(frames, None)
+            t1 = time.perf_counter()
+            t_render += t1 - t0
+        t_encode += time.perf_counter() - t1
         os.replace(tmp, path)
     finally:
+        frames.close()
         if tmp.exists():
             tmp.unlink()
-    return {"render_s": t1 - t0, "encode_s": time.perf_counter() - t1, "frames": len(t_frames)}
+    return {"render_s": t_render, "encode_s": t_encode, "frames": n}
+
+
+# ---------------------------------------------------------------------- drawing
 
 
 def _overlay(img, text: str, x0: int = 8, y0: int = 8) -> None:
     """Draw the HUD text on a darkened box onto img (H, W, 3) in place.
 
-    Glyphs are rasterised once per size by Pillow (:class:`_Atlas`) and then
-    composed with numpy, so a frame's HUD costs a few dozen array copies.
+    Glyphs are rasterised once per size by Pillow (:class:`_Atlas`) and
+    composed into lines with numpy (the lines that do not change are
+    cached), so a frame's HUD costs a few array operations per line.
     """
-    atlas = _Atlas.get(max(7, round(img.shape[0] / 32)))
-    lines = text.split("\n")
-    w = max(atlas.width(line) for line in lines) + 12
-    h = len(lines) * atlas.line_h + 8
-    box = img[y0 - 4 : y0 - 4 + h, x0 - 4 : x0 - 4 + w]
-    box //= 3
-    for row, line in enumerate(lines):
-        y = 4 + row * atlas.line_h
-        x = 6
-        for ch in line:
-            glyph = atlas.glyph(ch)
-            gh, gw = glyph.shape
-            region = box[y : y + gh, x : x + gw]
-            gh, gw = region.shape[:2]
-            np_max(region, glyph[:gh, :gw, None], out=region)
-            x += glyph.shape[1]
+    _text_box(img, text, _Atlas.get(max(7, round(img.shape[0] / 32))), x0, y0, None)
 
 
-def np_max(a, b, out):
+def _banner(img, text: str, rgb) -> None:
+    """The verdict in larger coloured type, centred near the bottom."""
+    atlas = _Atlas.get(max(9, round(img.shape[0] / 20)))
+    w = atlas.width(text) + 12
+    x0 = max(4, (img.shape[1] - w) // 2 + 4)
+    y0 = max(4, img.shape[0] - atlas.line_h - 16)
+    _text_box(img, text, atlas, x0, y0, rgb)
+
+
+def _text_box(img, text: str, atlas, x0: int, y0: int, rgb) -> None:
     import numpy as np
 
-    np.maximum(a, b, out=out)
+    masks = [atlas.line(line, rgb) for line in text.split("\n")]
+    w = max(m.shape[1] for m in masks) + 12
+    h = len(masks) * atlas.line_h + 8
+    box = img[max(0, y0 - 4) : y0 - 4 + h, max(0, x0 - 4) : x0 - 4 + w]
+    box //= 3
+    for row, m in enumerate(masks):
+        y = 4 + row * atlas.line_h
+        region = box[y : y + m.shape[0], 6 : 6 + m.shape[1]]
+        rh, rw = region.shape[:2]
+        if rh and rw:
+            np.maximum(region, m[:rh, :rw], out=region)
 
 
 class _Atlas:
@@ -190,6 +609,7 @@ class _Atlas:
         asc, desc = self.font.getmetrics()
         self.line_h = asc + desc + 3
         self.glyphs: dict = {}
+        self.lines: dict = {}
 
     @classmethod
     def get(cls, size: int) -> _Atlas:
@@ -211,6 +631,23 @@ class _Atlas:
 
     def width(self, line: str) -> int:
         return sum(self.glyph(ch).shape[1] for ch in line)
+
+    def line(self, text: str, rgb=None):
+        """The line as an (line_h, width, 3) uint8 image, white or ``rgb``; recent lines are cached."""
+        key = (text, rgb)
+        m = self.lines.get(key)
+        if m is None:
+            import numpy as np
+
+            m = np.concatenate([self.glyph(ch) for ch in text] or [np.zeros((self.line_h, 1), np.uint8)], axis=1)
+            if rgb is None:
+                m = np.repeat(m[:, :, None], 3, axis=2)
+            else:
+                m = (m[:, :, None].astype(np.uint16) * np.asarray(rgb, np.uint16) // 255).astype(np.uint8)
+            if len(self.lines) > 256:
+                self.lines.clear()
+            self.lines[key] = m
+        return m
 
 
 if __name__ == "__main__":  # pragma: no cover
