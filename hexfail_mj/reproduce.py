@@ -3,7 +3,9 @@
 Linear simulations (Eq 35) of Cases 0, 1/2, 3, 4, 5, with the Section 5.1
 initial offset and, for Cases 1 and 5, the controllable initial condition of
 Sections 5.3.2 and 5.6.2; nonlinear simulations (A1-A12) of Cases 2 and 3
-(Section 5.7). One PNG per scenario: states, control inputs, rotor speeds.
+(Section 5.7). One PNG per scenario: states, control inputs, rotor speeds
+(see :func:`hexfail_mj.viz.plots.eom_figure`), and a caption where the
+commanded yaw moment saw-tooths (:func:`caption`).
 A short text summary of each final state is printed, to compare with the
 paper's text (README, "Reproducing the paper").
 """
@@ -17,7 +19,7 @@ import numpy as np
 
 from .cli import ArgumentParser, UsageError, run
 
-__all__ = ["main", "scenarios", "run_scenario"]
+__all__ = ["main", "scenarios", "run_scenario", "caption"]
 
 PROG = "python -m hexfail_mj.reproduce"
 
@@ -56,6 +58,30 @@ def run_scenario(failed, model: str, controllable_ic: bool, t_end_s: float = 10.
     return simulate_nonlinear(ctrl, p, x0, t_end_s, rtol=1e-8, atol=1e-10), x0
 
 
+def caption(rec) -> str | None:
+    """A note for a figure whose commanded yaw moment saw-tooths, else None.
+
+    The controller feeds back the heading error wrapped to (-pi, pi]
+    (:meth:`hexfail_mj.analysis.controller.Controller.state_error`), so while
+    psi runs away (a yaw-released trim spinning up) the commanded
+    Delta M_psi = -K Delta x jumps at every half turn of the wrapped error:
+    each tooth is one turn of the vehicle. That is the law as specified, not
+    a numerical artefact; what the vehicle gets is the realised Delta M_psi.
+    """
+    psi = rec.x[:, 5]
+    turns = float(np.max(np.abs(psi - psi[0]))) / (2 * np.pi)
+    if turns < 1.0:
+        return None
+    realised = float(np.max(np.abs(rec.du[:, 3])))
+    commanded = float(np.max(np.abs(rec.du_c[:, 3])))
+    return (
+        f"ΔM_ψ commanded (-K Δx, up to {commanded:.3g} N m) saw-tooths because the heading error in Δx is wrapped "
+        f"to (-π, π]: ψ turns {turns:.0f} times here, and each tooth is one turn; the ramp under the teeth is the "
+        f"yaw-rate feedback. The yaw-released allocation cannot produce it: the realised ΔM_ψ stays within "
+        f"{realised:.2g} N m."
+    )
+
+
 def _main(argv) -> int:
     ap = ArgumentParser(prog=PROG, description="Regenerate the paper's figure set as PNG files.")
     ap.add_argument("--out", default="figures", help="output folder (created if missing)")
@@ -73,7 +99,7 @@ def _main(argv) -> int:
         rec, x0 = run_scenario(failed, model, cic, args.duration)
         motors = ",".join(str(i + 1) for i in failed) or "none"
         title = f"{name.replace('_', ' ')} (failed {motors}; paper {figs})"
-        path = plot_eom(rec, out / f"{name}.png", title)
+        path = plot_eom(rec, out / f"{name}.png", title, caption(rec), failed)
         xf = rec.x[-1]
         print(
             f"{name:<27} {figs:<14} final |pos| {np.linalg.norm(xf[0:3]):9.3g} m  "

@@ -1,13 +1,31 @@
-"""PNG plots: a flight record, and the paper's figure set (matplotlib, Agg)."""
+"""PNG plots of a flight record and of the paper's figure set (matplotlib, Agg).
+
+The figures are built by :func:`flight_figure` and :func:`eom_figure`, which
+return the matplotlib Figure (so that tests and notebooks can look at its
+axes), and saved by :func:`plot_flight` and :func:`plot_eom`.
+
+Each quantity with its own scale has its own axis: roll and pitch (small
+angles) apart from the yaw rate (which a spin makes large), position error
+apart from attitude, N apart from N m. Legends sit to the right of the axes,
+never on the data. Motors are numbered 1-6.
+"""
 
 from __future__ import annotations
 
 import os
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_flight", "plot_eom", "save_atomic"]
+__all__ = ["flight_figure", "plot_flight", "eom_figure", "plot_eom", "save_atomic", "ROTOR_COLOURS"]
+
+#: One colour per motor 1-6 (matplotlib's tab10, which keeps them apart).
+ROTOR_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+
+KILL_STYLE = {"color": "red", "lw": 4.0, "alpha": 0.3}
+SWITCH_STYLE = {"color": "black", "lw": 1.0, "ls": "--"}
+END_STYLE = {"color": "dimgray", "lw": 1.5, "ls": ":"}
 
 
 def _plt():
@@ -32,71 +50,203 @@ def save_atomic(fig, path: str | Path) -> Path:
     return path
 
 
-def plot_flight(rec, path, verdict_text: str | None = None) -> Path:
-    """Position, attitude and rotor speeds against time, with the kill marked."""
+def _legend_outside(ax, **kw) -> None:
+    """The legend to the right of the axes, outside the data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8, frameon=False, **kw)
+
+
+def _legend_above(ax) -> None:
+    """A one-row legend just above the axes, outside the data."""
+    n = len(ax.get_legend_handles_labels()[0])
+    ncol = n if n <= 3 else 2
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), borderaxespad=0.2, fontsize=7, frameon=False, ncol=ncol)
+
+
+def _rotor_lines(ax, t, omega, dead=(), off=(), kill_s=None, switch_s=None) -> None:
+    """Rotor speeds, one colour per motor: failed motors dashed from the kill on, and motors
+    that the failure trim turns off dotted from the controller switch on.
+
+    Widths decrease from motor 1 to motor 6, so that equal speeds (a hover)
+    show as nested bands in every colour rather than as the last line drawn;
+    the dashes of the failed motors are staggered, so that several of them at
+    0 rad/s alternate colours along the line.
+    """
+    n = omega.shape[1]
+    dead = [i for i in range(n) if i in dead]
+    on = 4.0
+    for i in range(n):
+        colour = ROTOR_COLOURS[i % len(ROTOR_COLOURS)]
+        lw = 4.5 - 3.5 * i / max(n - 1, 1)
+        label = f"motor {i + 1}"
+        if i in dead:
+            k = dead.index(i)
+            since, style = kill_s, {"lw": 2.0, "ls": (k * on, (on, on * (len(dead) - 1) or on))}
+            label += " (failed)"
+        elif i in off:
+            since, style = switch_s, {"lw": max(lw, 2.0), "ls": ":"}
+            label += " (off: trim)"
+        else:
+            since, style = None, {"lw": lw, "ls": "-"}
+        start = 0 if since is None else int(np.searchsorted(t, since - 1e-9))
+        if start > 0:  # as the others until the event, joined to the styled rest
+            ax.plot(t[: start + 1], omega[: start + 1, i], color=colour, lw=lw)
+        if start < len(t):
+            ax.plot(t[start:], omega[start:, i], color=colour, label=label if i not in dead else None, **style)
+        if i in dead:  # legend entry without the stagger, which could leave a short handle blank
+            ax.plot([], [], color=colour, lw=2.0, ls="--", label=label)
+    ax.set_ylabel("rotor speed\nΩ [rad/s]")
+
+
+def flight_figure(rec, verdict_text: str | None = None):
+    """Roll and pitch, yaw rate, position error and rotor speeds of a flight, events marked.
+
+    Parameters
+    ----------
+    rec : FlightRecord
+    verdict_text : str, optional
+        Shown in the title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Four axes sharing time: roll and pitch [deg]; yaw rate r [rad/s];
+        position error x, y, z about the setpoint (NED) [m]; rotor speeds
+        [rad/s] (failed motors dashed). The kill (a wide red band), the
+        controller switch (a black dashed line) and an early end (a grey
+        dotted line) are marked on every axis.
+    """
     plt = _plt()
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(10, 9.5), sharex=True)
     t = rec.t_s
-    alt = -rec.x[:, 2]
-    for j, name in enumerate(("x (north)", "y (east)")):
-        axes[0].plot(t, rec.x[:, j], label=name)
-    axes[0].plot(t, alt, label="altitude")
-    axes[0].set_ylabel("position [m]")
-    for j, name in zip((3, 4, 5), ("roll", "pitch", "yaw"), strict=True):
-        axes[1].plot(t, np.degrees(np.unwrap(rec.x[:, j])) if j == 5 else np.degrees(rec.x[:, j]), label=name)
-    axes[1].set_ylabel("attitude [deg]")
-    for i in range(rec.omega.shape[1]):
-        axes[2].plot(t, rec.omega[:, i], label=f"rotor {i + 1}")
-    axes[2].set_ylabel("rotor speed [rad/s]")
-    axes[2].set_xlabel("time [s]")
-    for ax in axes:
-        if rec.config.failed:
-            ax.axvline(rec.config.at_s, color="red", ls="--", lw=1)
+    ax = axes[0]
+    for j, name in ((3, "roll φ"), (4, "pitch θ")):
+        ax.plot(t, np.degrees(rec.x[:, j]), label=name)
+    ax.set_ylabel("attitude [deg]")
+    ax = axes[1]
+    ax.plot(t, rec.x[:, 11], color="tab:green", label="yaw rate r")
+    ax.set_ylabel("yaw rate\nr [rad/s]")
+    ax = axes[2]
+    for j, name in ((0, "x (north)"), (1, "y (east)"), (2, "z (down)")):
+        ax.plot(t, rec.x[:, j] - rec.setpoint[j], label=name)
+    ax.set_ylabel("position error\nabout setpoint [m]")
+    failed = tuple(rec.config.failed)
+    off = [i for i, on in enumerate(np.asarray(rec.active_rotors_after, bool)) if not on and i not in failed]
+    kill = next((e[0] for e in rec.events if e[1] == "kill"), None)
+    switch = next((e[0] for e in rec.events if e[1] == "switch"), None)
+    _rotor_lines(axes[3], t, rec.omega, failed, off, kill, switch)
+    axes[3].set_xlabel("time [s]")
+    for k, ax in enumerate(axes):
+        _mark_events(ax, rec, labels=k == 0)
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=7, ncol=3)
-    failed = ",".join(str(i + 1) for i in rec.config.failed) or "none"
-    axes[0].set_title(
-        f"motors {failed} killed at {rec.config.at_s:g} s" + (f" - {verdict_text}" if verdict_text else "")
-    )
+        _legend_outside(ax)
+    title = f"{_motors(failed)} killed at {rec.config.at_s:g} s" if failed else "no motor failure"
+    axes[0].set_title(title + (f" - {verdict_text}" if verdict_text else ""))
     fig.tight_layout()
+    return fig
+
+
+def _motors(failed) -> str:
+    """'motor 1' or 'motors 1,3,5' (numbered from 1)."""
+    return ("motor " if len(failed) == 1 else "motors ") + ",".join(str(i + 1) for i in failed)
+
+
+def _mark_events(ax, rec, labels: bool = True) -> None:
+    """Vertical lines at the kill, the controller switch and an early end (in the legend if ``labels``)."""
+    for t, name, detail in rec.events:
+        if name == "kill":
+            style, label = KILL_STYLE, f"kill ({_motors([int(m) - 1 for m in detail.split(',') if m])})"
+        elif name == "switch":
+            style, label = SWITCH_STYLE, "controller switch"
+        else:
+            style, label = END_STYLE, f"end: {name.replace('_', ' ')}"
+        ax.axvline(t, label=label if labels else None, gid=name, **style)
+
+
+def plot_flight(rec, path, verdict_text: str | None = None) -> Path:
+    """Save :func:`flight_figure` as a PNG; returns the path."""
+    plt = _plt()
+    fig = flight_figure(rec, verdict_text)
     try:
         return save_atomic(fig, path)
     finally:
         plt.close(fig)
 
 
-def plot_eom(rec, path, title: str) -> Path:
-    """States, control inputs and rotor speeds of a paper-equation simulation."""
-    from ..analysis.linear_model import INPUT_NAMES, STATE_NAMES
+def eom_figure(rec, title: str, caption: str | None = None, failed=()):
+    """States, control inputs and rotor speeds of a paper-equation simulation.
+
+    Parameters
+    ----------
+    rec : EOMRecord
+        From :mod:`hexfail_mj.analysis.simulate` (states are Δx for the linear model).
+    title : str
+    caption : str, optional
+        A note printed under the axes.
+    failed : tuple of int
+        0-based failed motors (drawn dashed).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Columns by motion: translation (position, velocity, ΔT [N]), roll and
+        pitch (φ θ, p q, ΔM_φ ΔM_θ [N m]), yaw (ψ, r, ΔM_ψ [N m]); so that a
+        diverging ψ or r (a yaw-released case) does not flatten φ and θ, and
+        N and N m never share an axis. Below them, the rotor speeds.
+        Commanded inputs are solid, realised ones dashed.
+    """
+    from ..analysis.linear_model import STATE_NAMES
 
     plt = _plt()
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    fig = plt.figure(figsize=(15, 11.5 if caption else 10.5))
+    grid = fig.add_gridspec(4, 3, height_ratios=(1, 1, 1, 1.1))
     t = rec.t_s
-    groups = [
-        ("position [m]", (0, 1, 2)),
-        ("attitude [rad]", (3, 4, 5)),
-        ("velocity [m/s]", (6, 7, 8)),
-        ("rates [rad/s]", (9, 10, 11)),
-    ]
-    for ax, (label, idx) in zip(axes.flat[:4], groups, strict=True):
+    sym = {"phi": "φ", "theta": "θ", "psi": "ψ"}
+
+    def states(ax, idx, label):
         for j in idx:
-            ax.plot(t, rec.x[:, j], label=STATE_NAMES[j])
+            ax.plot(t, rec.x[:, j], label=sym.get(STATE_NAMES[j], STATE_NAMES[j]))
         ax.set_ylabel(label)
-    ax = axes.flat[4]
-    for j in range(4):
-        ax.plot(t, rec.du_c[:, j], label=f"d{INPUT_NAMES[j]}_c")
-        ax.plot(t, rec.du[:, j], ls="--", label=f"d{INPUT_NAMES[j]}")
-    ax.set_ylabel("control inputs [N, N m]")
-    ax = axes.flat[5]
-    for i in range(rec.omega.shape[1]):
-        ax.plot(t, rec.omega[:, i], label=f"rotor {i + 1}")
-    ax.set_ylabel("rotor speed [rad/s]")
-    for ax in axes.flat:
+
+    def inputs(ax, j, name, unit):
+        ax.plot(t, rec.du_c[:, j], label=f"Δ{name} commanded")
+        ax.plot(t, rec.du[:, j], ls="--", label=f"Δ{name} realised")
+        ax.set_ylabel(f"Δ{name} [{unit}]")
+
+    axes = [[fig.add_subplot(grid[r, c]) for c in range(3)] for r in range(3)]
+    states(axes[0][0], (0, 1, 2), "position [m]")
+    states(axes[1][0], (6, 7, 8), "velocity [m/s]")
+    inputs(axes[2][0], 0, "T", "N")
+    states(axes[0][1], (3, 4), "roll, pitch [rad]")
+    states(axes[1][1], (9, 10), "roll, pitch rates [rad/s]")
+    ax = axes[2][1]
+    for j, name in ((1, "M_φ"), (2, "M_θ")):
+        ax.plot(t, rec.du_c[:, j], label=f"Δ{name} commanded")
+        ax.plot(t, rec.du[:, j], ls="--", label=f"Δ{name} realised")
+    ax.set_ylabel("ΔM_φ, ΔM_θ [N m]")
+    states(axes[0][2], (5,), "yaw ψ [rad]")
+    states(axes[1][2], (11,), "yaw rate r [rad/s]")
+    inputs(axes[2][2], 3, "M_ψ", "N m")
+    rot = fig.add_subplot(grid[3, :])
+    _rotor_lines(rot, t, rec.omega, tuple(failed))
+    rot.set_xlabel("time [s]")
+    for ax in [a for row in axes for a in row]:
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, ncol=2)
+        _legend_above(ax)
         ax.set_xlabel("time [s]")
+    rot.grid(True, alpha=0.3)
+    _legend_outside(rot)
     fig.suptitle(title)
-    fig.tight_layout()
+    rect = (0, 0.06, 1, 0.97) if caption else (0, 0, 1, 0.97)
+    fig.tight_layout(rect=rect)
+    if caption:
+        fig.text(0.01, 0.01, textwrap.fill(caption, 190), fontsize=9, va="bottom", ha="left")
+    return fig
+
+
+def plot_eom(rec, path, title: str, caption: str | None = None, failed=()) -> Path:
+    """Save :func:`eom_figure` as a PNG; returns the path."""
+    plt = _plt()
+    fig = eom_figure(rec, title, caption, failed)
     try:
         return save_atomic(fig, path)
     finally:

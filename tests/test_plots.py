@@ -1,0 +1,149 @@
+"""What the plots show: one quantity scale per axis, dead motors dashed, events marked, legends off the data."""
+
+import matplotlib
+import numpy as np
+import pytest
+
+matplotlib.use("Agg")
+
+from hexfail_mj.analysis.simulate import EOMRecord  # noqa: E402
+from hexfail_mj.reproduce import caption  # noqa: E402
+from hexfail_mj.sim.flight import FlightConfig, fly  # noqa: E402
+from hexfail_mj.viz.plots import eom_figure, flight_figure  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def rec():
+    """Case 5 with a detection delay, so that the kill and the controller switch are apart."""
+    return fly(FlightConfig(failed=(0, 2, 4), at_s=1.0, detect_delay_s=0.3, duration_s=4.0))
+
+
+@pytest.fixture(scope="module")
+def fig(rec):
+    import matplotlib.pyplot as plt
+
+    f = flight_figure(rec, "yaw_sacrificed")
+    f.canvas.draw()
+    yield f
+    plt.close(f)
+
+
+def data_lines(ax):
+    """The axis's plotted series (event markers excluded)."""
+    return [ln for ln in ax.get_lines() if ln.get_gid() is None]
+
+
+def axis(fig, label):
+    (ax,) = [a for a in fig.axes if label in a.get_ylabel()]
+    return ax
+
+
+def test_flight_axes(fig, rec):
+    """Roll/pitch in degrees, yaw rate alone, position error about the setpoint, rotor speeds."""
+    assert len(fig.axes) == 4
+    att = data_lines(axis(fig, "attitude [deg]"))
+    assert [ln.get_label() for ln in att] == ["roll φ", "pitch θ"]
+    assert np.allclose(att[0].get_ydata(), np.degrees(rec.x[:, 3]))
+    (yaw,) = data_lines(axis(fig, "yaw rate"))
+    assert np.allclose(yaw.get_ydata(), rec.x[:, 11])
+    lo, hi = axis(fig, "attitude [deg]").get_ylim()
+    assert hi - lo < 10  # degrees of roll and pitch, not thousands of unwrapped yaw
+    pos = data_lines(axis(fig, "position error"))
+    assert [ln.get_label() for ln in pos] == ["x (north)", "y (east)", "z (down)"]
+    for j, ln in enumerate(pos):
+        assert np.allclose(ln.get_ydata(), rec.x[:, j] - rec.setpoint[j])
+
+
+def test_dead_motors_dashed_from_the_kill(fig, rec):
+    from hexfail_mj.viz.plots import ROTOR_COLOURS
+
+    ax = axis(fig, "rotor speed")
+    handles, labels = ax.get_legend_handles_labels()
+    motors = [lb for lb in labels if lb.startswith("motor")]
+    assert motors == ["motor 1 (failed)", "motor 2", "motor 3 (failed)", "motor 4", "motor 5 (failed)", "motor 6"]
+    assert [h.get_linestyle() for h, lb in zip(handles, labels, strict=True) if "failed" in lb] == ["--"] * 3
+    lines = [ln for ln in data_lines(ax) if len(ln.get_xdata())]
+    for m in range(1, 7):
+        mine = [ln for ln in lines if ln.get_color() == ROTOR_COLOURS[m - 1]]
+        if m in (1, 3, 5):  # solid until the kill, dashed at 0 rad/s from it on
+            before, after = mine
+            assert before.get_linestyle() == "-" and before.get_xdata()[-1] == pytest.approx(1.0)
+            assert after.get_linestyle() == "--" and after.get_xdata()[0] == pytest.approx(1.0)
+            assert np.all(after.get_ydata() == 0.0)
+        else:
+            (only,) = mine
+            assert only.get_linestyle() == "-" and np.array_equal(only.get_ydata(), rec.omega[:, m - 1])
+    # equal speeds stay visible: each motor has its own width while it runs
+    assert len({ln.get_linewidth() for ln in lines if ln.get_linestyle() == "-"}) == 6
+
+
+def test_kill_and_switch_on_every_axis(fig):
+    for ax in fig.axes:
+        marks = {ln.get_gid(): ln.get_xdata()[0] for ln in ax.get_lines() if ln.get_gid()}
+        assert marks == {"kill": pytest.approx(1.0), "switch": pytest.approx(1.3)}
+    labels = fig.axes[0].get_legend_handles_labels()[1]
+    assert "kill (motors 1,3,5)" in labels and "controller switch" in labels
+
+
+def test_legends_do_not_cover_data(fig):
+    for ax in fig.axes:
+        legend = ax.get_legend().get_window_extent()
+        assert legend.x0 >= ax.get_window_extent().x1
+
+
+def test_early_end_marked():
+    import matplotlib.pyplot as plt
+
+    r = fly(FlightConfig(failed=(0, 1, 2), at_s=0.5, duration_s=3.0))
+    f = flight_figure(r, "lost")
+    gids = [ln.get_gid() for ln in f.axes[0].get_lines() if ln.get_gid()]
+    assert gids == ["kill", "switch", "attitude_lost"]
+    plt.close(f)
+
+
+def spinning_eom(n=2001, t_end=10.0):
+    """An EOM record shaped like Case 3 nonlinear: small phi, theta, psi running away, saw-tooth M_psi command."""
+    t = np.linspace(0.0, t_end, n)
+    x = np.zeros((n, 12))
+    x[:, 3] = 0.05 * np.exp(-t) * np.cos(5 * t)
+    x[:, 4] = -0.05 * np.exp(-t) * np.cos(5 * t)
+    x[:, 11] = -4.0 * t
+    x[:, 5] = -2.0 * t**2
+    du_c = np.zeros((n, 4))
+    du_c[:, 0] = 0.5 * np.exp(-t)
+    du_c[:, 1] = 0.1 * np.exp(-t)
+    du_c[:, 3] = 1.0 * 4.0 * t - 0.5 * np.remainder(x[:, 5] + np.pi, 2 * np.pi)
+    du = du_c.copy()
+    du[:, 3] = 0.0
+    omega = np.tile([0.0, 560.0, 0.0, 400.0, 400.0, 400.0], (n, 1))
+    return EOMRecord(t, x, du_c, du, omega, "nonlinear")
+
+
+def test_eom_figure_keeps_scales_apart():
+    """N and N m on separate axes; psi and r apart from phi, theta and p, q."""
+    import matplotlib.pyplot as plt
+
+    r = spinning_eom()
+    f = eom_figure(r, "case3 nonlinear", caption(r), failed=(0, 2))
+    labels = {ax.get_ylabel(): [ln.get_label() for ln in ax.get_lines()] for ax in f.axes}
+    assert labels["ΔT [N]"] == ["ΔT commanded", "ΔT realised"]
+    assert labels["ΔM_φ, ΔM_θ [N m]"] == ["ΔM_φ commanded", "ΔM_φ realised", "ΔM_θ commanded", "ΔM_θ realised"]
+    assert labels["ΔM_ψ [N m]"] == ["ΔM_ψ commanded", "ΔM_ψ realised"]
+    assert labels["roll, pitch [rad]"] == ["φ", "θ"]
+    assert labels["yaw ψ [rad]"] == ["ψ"]
+    assert labels["roll, pitch rates [rad/s]"] == ["p", "q"]
+    assert labels["yaw rate r [rad/s]"] == ["r"]
+    rot = [ln for ln in f.axes[-1].get_lines() if len(ln.get_xdata())]
+    assert [ln.get_linestyle() for ln in rot] == ["--", "-", "--", "-", "-", "-"]
+    assert any("saw-tooth" in t.get_text() for t in f.texts)
+    plt.close(f)
+
+
+def test_caption_only_where_psi_runs_away():
+    spinning = spinning_eom()
+    text = caption(spinning)
+    assert text is not None and "wrapped" in text and "realised ΔM_ψ stays within 0 N m" in text
+    assert f"turns {np.abs(spinning.x[-1, 5]) / (2 * np.pi):.0f} times" in text
+    calm = spinning_eom()
+    calm.x[:, 5] = 0.1 * np.exp(-calm.t_s)
+    assert caption(calm) is None
