@@ -152,9 +152,9 @@ def _motors(failed) -> str:
 
 def _mark_events(ax, rec, labels: bool = True) -> None:
     """Vertical lines at the kill, the controller switch and an early end (in the legend if ``labels``)."""
-    for t, name, detail in rec.events:
+    for t, name, _ in rec.events:
         if name == "kill":
-            style, label = KILL_STYLE, f"kill ({_motors([int(m) - 1 for m in detail.split(',') if m])})"
+            style, label = KILL_STYLE, f"kill ({_motors(rec.config.failed)})"
         elif name == "switch":
             style, label = SWITCH_STYLE, "controller switch"
         else:
