@@ -36,10 +36,12 @@ __all__ = [
     "CampaignConfig",
     "Scenario",
     "BatchResult",
+    "CampaignResult",
+    "run_campaign",
     "draw_scenarios",
     "run_batch",
-    "BatchResult",
     "summarize",
+    "by_acai_sign",
     "main",
 ]
 
@@ -296,22 +298,69 @@ def _progress_bar():
     return show
 
 
-def _main(argv) -> int:
-    cfg, out, as_json = _parse(argv)
+@dataclasses.dataclass
+class CampaignResult:
+    """What :func:`run_campaign` returns: the runs flown and the per-set summary.
+
+    scenarios, metrics, reasons, verdicts : per run (of the finished sets only when interrupted);
+    sets : the per-set summaries (:func:`summarize`); finished : the sets all of whose runs ended;
+    batch : the raw :class:`~hexfail_mj.sim.batch.BatchResult` (every run).
+    """
+
+    scenarios: list
+    metrics: list
+    reasons: list
+    verdicts: list
+    sets: list
+    finished: list
+    batch: BatchResult
+
+    @property
+    def interrupted(self) -> bool:
+        return self.batch.interrupted
+
+
+def run_campaign(cfg: CampaignConfig, progress=None) -> CampaignResult:
+    """Draw and fly a campaign (one Batch) and summarise it per failure set.
+
+    Ctrl-C stops it: then only the sets all of whose runs had ended are kept.
+
+    Examples
+    --------
+    >>> from hexfail_mj import CampaignConfig, run_campaign
+    >>> res = run_campaign(CampaignConfig(sets=((1, 3, 5),), runs=8, duration_s=4.0))  # doctest: +SKIP
+    >>> res.sets[0]["yaw_sacrificed"]  # doctest: +SKIP
+    8
+    """
+    from .results.metrics import verdict_of
+
     scenarios = draw_scenarios(cfg)
     res = run_batch(
-        scenarios, cfg.duration_s, cfg.threads, cfg.params, progress=_progress_bar(), detect_delay_s=cfg.detect_delay_s
+        scenarios, cfg.duration_s, cfg.threads, cfg.params, progress=progress, detect_delay_s=cfg.detect_delay_s
     )
-    metrics, reasons, wall, interrupted = res.metrics, res.reasons, res.wall_s, res.interrupted
-    # a set is finished when every one of its runs has ended
+    metrics = res.metrics
     finished = [f for f in cfg.sets if all(res.done[i] for i, s in enumerate(scenarios) if s.failed == f)]
+    keep = [i for i, s in enumerate(scenarios) if s.failed in finished]
+    scen, mets, reasons = [scenarios[i] for i in keep], [metrics[i] for i in keep], [res.reasons[i] for i in keep]
+    return CampaignResult(
+        scenarios=scen,
+        metrics=mets,
+        reasons=reasons,
+        verdicts=[verdict_of(m, r) for m, r in zip(mets, reasons, strict=True)],
+        sets=summarize(scen, mets, reasons, finished, cfg.params),
+        finished=finished,
+        batch=res,
+    )
+
+
+def _main(argv) -> int:
+    cfg, out, as_json = _parse(argv)
+    result = run_campaign(cfg, progress=_progress_bar())
+    res, rows, finished = result.batch, result.sets, result.finished
+    scenarios, metrics, reasons = result.scenarios, result.metrics, result.reasons
+    wall, interrupted = res.wall_s, res.interrupted
     if interrupted:
         print(f"{PROG}: interrupted; {len(finished)} of {len(cfg.sets)} sets had finished", file=sys.stderr)
-    keep = [i for i, s in enumerate(scenarios) if s.failed in finished]
-    scenarios = [scenarios[i] for i in keep]
-    metrics = [metrics[i] for i in keep]
-    reasons = [reasons[i] for i in keep]
-    rows = summarize(scenarios, metrics, reasons, finished)
     out.mkdir(parents=True, exist_ok=True)
     summary = {
         "sets": rows,
@@ -327,14 +376,12 @@ def _main(argv) -> int:
     }
     _write_atomic(out / "campaign.json", json.dumps(summary, indent=1) + "\n")
     _write_atomic(out / "campaign.csv", _csv(rows))
-    from .results.metrics import verdict_of
-
     run_lines = ["failed,at_s,mass_scale,end_reason,verdict," + ",".join(metrics[0] if metrics else [])]
-    for s, m, r in zip(scenarios, metrics, reasons, strict=True):
+    for s, m, r, v in zip(scenarios, metrics, reasons, result.verdicts, strict=True):
         run_lines.append(
             ",".join(
-                [format_set(s.failed).replace(",", "-"), f"{s.at_s:.3f}", f"{s.mass_scale:.4f}", r, verdict_of(m, r)]
-                + [f"{float(v):.6g}" for v in m.values()]
+                [format_set(s.failed).replace(",", "-"), f"{s.at_s:.3f}", f"{s.mass_scale:.4f}", r, v]
+                + [f"{float(x):.6g}" for x in m.values()]
             )
         )
     _write_atomic(out / "runs.csv", "\n".join(run_lines) + "\n")
@@ -352,7 +399,11 @@ def _main(argv) -> int:
     else:
         print(_table(rows))
         rate = summary["sim_s_per_wall_s"] or 0.0
-        flown = f"{len(keep)} runs of {len(res.reasons)} kept (interrupted)" if interrupted else f"{len(keep)} runs"
+        flown = (
+            f"{len(scenarios)} runs of {len(res.reasons)} kept (interrupted)"
+            if interrupted
+            else f"{len(scenarios)} runs"
+        )
         print(
             f"{flown} x {cfg.duration_s:g} s in {wall:.1f} s wall "
             f"({res.simulated_s:.0f} sim-s flown, {rate:.0f} sim-s per wall-s); results in {out}"

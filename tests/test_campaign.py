@@ -171,3 +171,11 @@ def test_scenarios_spread():
     assert 1.0 <= at.min() and at.max() <= 3.0 and at.std() > 0.4
     assert 0.95 <= m.min() and m.max() <= 1.05 and m.std() > 0.02
     assert np.allclose(at * 1000, np.round(at * 1000))  # kill on a physics step
+
+
+def test_results_do_not_depend_on_the_thread_count():
+    """One Batch per thread: the same scenarios flown on 1 and 2 threads give bit-identical metrics."""
+    scen = draw_scenarios(CampaignConfig(sets=((1, 3, 5), (1, 2), ()), runs=3, seed=4, duration_s=3.0))
+    one, two = run_batch(scen, 3.0, threads=1), run_batch(scen, 3.0, threads=2)
+    assert one.metrics == two.metrics and one.reasons == two.reasons
+    np.testing.assert_array_equal(one.acc, two.acc)

@@ -74,5 +74,5 @@ def announce_compile(*dispatchers) -> None:
     if _announced or all(d.signatures or _cached_on_disk(d) for d in dispatchers):
         return
     _announced = True
-    sys.stderr.write("hexfail_mj: compiling the flight core once (about 10-20 s); later runs load it from the cache\n")
+    sys.stderr.write("hexfail_mj: compiling the flight core once (5-15 s); later runs load it from the cache\n")
     sys.stderr.flush()

@@ -25,6 +25,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .jit import kernel
+from .state import wrap_angle
 
 __all__ = ["PaperTables", "paper_tables", "paper_command", "rotor_command"]
 
@@ -59,14 +60,6 @@ def paper_tables(controllers) -> PaperTables:
         setpoint=np.asarray(c0.setpoint, dtype=float).copy(),
         heading=c0.position_frame == "heading",
     )
-
-
-@kernel
-def wrap_angle(a):
-    """a wrapped to [-pi, pi) (as (a + pi) mod 2 pi - pi), without a division when it is already there."""
-    if -math.pi <= a < math.pi:
-        return a
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @kernel

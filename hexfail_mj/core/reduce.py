@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from .jit import kernel
+from .state import wrap_angle
 
 __all__ = ["ACC_SIZE", "new_accumulators", "accumulate", "reduce_samples", "reduction_windows"]
 
@@ -55,11 +56,6 @@ def new_accumulators(N: int) -> np.ndarray:
 
 
 @kernel
-def _wrap(a):
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-@kernel
 def accumulate(acc, t, x, cos_tilt, omega, saturated, setpoint, tail_start_s, growth_ref_s):
     """Fold one control sample into acc (ACC_SIZE,).
 
@@ -71,7 +67,7 @@ def accumulate(acc, t, x, cos_tilt, omega, saturated, setpoint, tail_start_s, gr
             acc[REF_X + j] = x[j]
         acc[PSI_UNWRAPPED] = x[5]
     else:
-        acc[PSI_UNWRAPPED] += _wrap(x[5] - acc[PSI_LAST])
+        acc[PSI_UNWRAPPED] += wrap_angle(x[5] - acc[PSI_LAST])
     acc[PSI_LAST] = x[5]
     acc[N_SAMPLES] += 1.0
     e0, e1, e2 = x[0] - setpoint[0], x[1] - setpoint[1], x[2] - setpoint[2]
@@ -92,7 +88,7 @@ def accumulate(acc, t, x, cos_tilt, omega, saturated, setpoint, tail_start_s, gr
         if acc[TAIL_N] == 0.0:
             acc[TAIL_PSI0] = acc[PSI_UNWRAPPED]
         acc[TAIL_N] += 1.0
-        h = abs(_wrap(x[5] - setpoint[3]))
+        h = abs(wrap_angle(x[5] - setpoint[3]))
         if h > acc[TAIL_MAX_HEADING_ERR]:
             acc[TAIL_MAX_HEADING_ERR] = h
     if t <= growth_ref_s:

@@ -12,7 +12,7 @@ import math
 
 from .jit import kernel
 
-__all__ = ["rotation", "paper_state"]
+__all__ = ["rotation", "paper_state", "wrap_angle"]
 
 
 @kernel
@@ -53,3 +53,11 @@ def paper_state(qpos, qvel, R, x):
     x[9] = qvel[3]
     x[10] = -qvel[4]
     x[11] = -qvel[5]
+
+
+@kernel
+def wrap_angle(a):
+    """a wrapped to [-pi, pi) (as (a + pi) mod 2 pi - pi), without a division when it is already there."""
+    if -math.pi <= a < math.pi:
+        return a
+    return (a + math.pi) % (2.0 * math.pi) - math.pi

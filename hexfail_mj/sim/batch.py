@@ -12,10 +12,10 @@ nominal model, as a real one would) and its own disturbance torque.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import gc
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor, wait
 
 import mujoco
 import numpy as np
@@ -85,30 +85,92 @@ class BatchResult:
         ]
 
 
-@contextlib.contextmanager
-def _gc_paused():
-    """The loop makes no reference cycles; the cyclic collector would only rescan."""
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            gc.enable()
+def _slice(nt, a: int, b: int):
+    """Rows a:b of every array of a NamedTuple of per-run arrays (views: the kernel writes through)."""
+    return type(nt)(*(v[a:b] if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == n else v for v, n in
+                      zip(nt, [len(nt[0])] * len(nt), strict=True)))  # fmt: skip
+
+
+class _Group:
+    """Runs ``a:b`` of a campaign in a Batch of their own, stepped by one thread at a time.
+
+    :meth:`advance` flies steps ``k0 .. k1 - 1``: the compiled control step of
+    every live run, then ``Batch.step`` (both without the GIL), stopping early
+    when every run has ended or ``stop()`` says so.
+    """
+
+    def __init__(self, model, scenarios, a: int, b: int, shared):
+        tab, pl, runs, me, n_steps, done, reason, setpoint = shared
+        self.tab, self.pl, self.n_steps = tab, pl, n_steps
+        self.runs, self.me = _slice(runs, a, b), _slice(me, a, b)._replace(setpoint=setpoint)
+        self.done, self.reason = done[a:b], reason[a:b]
+        group, n = scenarios[a:b], b - a
+        self.batch = batch = Batch(model, n, nthread=1, persistent=True)
+        body = model.body("hexacopter").id
+        # A dead motor's thrust is zero because the core commands it zero (the alive mask). Its
+        # ctrlrange, which a single flight also closes, stays shared here: an expanded model field
+        # is copied into every simulation before every step, which cost 15-35 % of the step.
+        self.ctrlrange = np.repeat(model.actuator_ctrlrange[None].copy(), n, axis=0)
+        if any(s.mass_scale != 1.0 or s.inertia_scale != (1.0, 1.0, 1.0) for s in group):
+            mass, inertia = batch.expand("body_mass"), batch.expand("body_inertia")
+            mass[:, body] *= np.array([s.mass_scale for s in group])
+            inertia[:, body] *= np.array([s.inertia_scale for s in group])
+            batch.set_const()
+        batch.reset(keyframe=np.full(n, model.key("hover").id), stage=mujoco.mjtStage.mjSTAGE_NONE.value)
+        self.qpos, self.qvel = batch.bind("qpos"), batch.bind("qvel")
+        for i, s in enumerate(group):
+            x = np.asarray(s.x0, dtype=float).copy()
+            x[2] += setpoint[2]
+            self.qpos[i, :7], self.qvel[i, :6] = mujoco_state(x)
+        batch.forward()
+        self.ctrl, self.sensordata = batch.bind("ctrl"), batch.bind("sensordata")
+        self.xfrc = batch.bind("xfrc_applied")[:, body, :]
+        self.act, self.legs = rotor_ids(model), contact_sensors(model)
+        self.live = None  # all runs
+        self.finished = n == 0
+
+    def advance(self, k0: int, k1: int, stop) -> None:
+        VEL = mujoco.mjtStage.mjSTAGE_VEL.value
+        for k in range(k0, k1):
+            if self.finished or stop():
+                return
+            ended = batch_control(k, self.n_steps, self.tab, self.pl, self.runs, self.me, self.qpos, self.qvel,
+                                  self.ctrl, self.xfrc, self.ctrlrange, self.act, self.sensordata, self.legs,
+                                  self.done, self.reason)  # fmt: skip
+            if k == self.n_steps:
+                self.finished = True
+                return
+            if ended:
+                self.live = np.flatnonzero(~self.done)
+                if self.live.size == 0:
+                    self.finished = True
+                    return
+            self.batch.step(ids=self.live, stage=VEL)
+
+
+#: Steps between two progress reports (and the points where Ctrl-C takes effect).
+CHUNK_STEPS = 200
 
 
 def run_batch(
     scenarios, duration_s=10.0, threads=0, p=None, progress=None, altitude_m=2.0, detect_delay_s=0.0
 ) -> BatchResult:
-    """Fly all scenarios together in one ``mujoco.batch.Batch`` on ``threads`` threads (0: all cores).
+    """Fly all scenarios with the compiled core on ``mujoco.batch.Batch``, ``threads`` threads (0: all cores).
+
+    The runs are split into one group per thread, each a Batch of its own
+    stepped by its own thread: the compiled control step and ``Batch.step``
+    both release the GIL, so each core alternates controller and physics
+    without waiting for the others at every step. A run's result does not
+    depend on the group or thread that flies it.
 
     The controller is the paper's (healthy LQR gain, re-trim and allocation
     per failure set, heading-frame position error); the physics that of
     :func:`hexfail_mj.sim.flight.fly` with Euler at 1 ms and control at 1 kHz.
     Metrics count from each run's kill time ``at_s`` (a healthy run's too,
     when it lies within the flight; from the start otherwise), as a single
-    flight's do.
-    ``progress(fraction)`` is called now and then.
+    flight's do. ``progress(fraction)`` is called now and then, from the
+    calling thread; an exception it raises (or Ctrl-C) stops the campaign,
+    which then returns what had been flown with ``interrupted`` set.
     """
     p = p or HexParams()
     N = len(scenarios)
@@ -141,50 +203,34 @@ def run_batch(
         acc=new_accumulators(N),
         setpoint=setpoint,
     )
-
-    batch = Batch(model, N, nthread=threads, persistent=True)
-    body = model.body("hexacopter").id
-    ctrlrange = batch.expand("actuator_ctrlrange")
-    if any(s.mass_scale != 1.0 or s.inertia_scale != (1.0, 1.0, 1.0) for s in scenarios):
-        mass, inertia = batch.expand("body_mass"), batch.expand("body_inertia")
-        mass[:, body] *= np.array([s.mass_scale for s in scenarios])
-        inertia[:, body] *= np.array([s.inertia_scale for s in scenarios])
-        batch.set_const()
-    batch.reset(keyframe=np.full(N, model.key("hover").id), stage=mujoco.mjtStage.mjSTAGE_NONE.value)
-    qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
-    for i, s in enumerate(scenarios):
-        x = np.asarray(s.x0, dtype=float).copy()
-        x[2] += setpoint[2]
-        qpos[i, :7], qvel[i, :6] = mujoco_state(x)
-    batch.forward()
-    ctrl, xfrc, sensordata = batch.bind("ctrl"), batch.bind("xfrc_applied")[:, body, :], batch.bind("sensordata")
-    act, legs = rotor_ids(model), contact_sensors(model)
     done = np.zeros(N, dtype=np.bool_)
     reason = np.zeros(N, dtype=np.int64)
-    VEL = mujoco.mjtStage.mjSTAGE_VEL.value
-    live = None  # all runs
-    interrupted = False
+    shared = (tab, pl, runs, me, n_steps, done, reason, setpoint)
+    n_groups = max(1, min(N, threads or os.cpu_count() or 1))
+    bounds = np.linspace(0, N, n_groups + 1).round().astype(int)
+    groups = [_Group(model, scenarios, int(a), int(b), shared) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    stopped = []
     announce_compile(batch_control)
+    interrupted = False
     t0 = time.perf_counter()
-    try:
-        with _gc_paused():
-            for k in range(n_steps + 1):
-                ended = batch_control(k, n_steps, tab, pl, runs, me, qpos, qvel, ctrl, xfrc, ctrlrange, act,
-                                      sensordata, legs, done, reason)  # fmt: skip
-                if k == n_steps:
-                    break
-                if ended:
-                    live = np.flatnonzero(~done)
-                    if live.size == 0:
-                        break
-                batch.step(ids=live, stage=VEL)
-                if progress is not None and k % 200 == 0:
-                    progress(k / n_steps)
-    except KeyboardInterrupt:
-        interrupted = True
+    with ThreadPoolExecutor(max_workers=n_groups) as pool:
+        for k0 in range(0, n_steps + 1, CHUNK_STEPS):
+            futures = [
+                pool.submit(g.advance, k0, min(k0 + CHUNK_STEPS, n_steps + 1), lambda: bool(stopped)) for g in groups
+            ]
+            try:
+                for f in futures:
+                    f.result()
+                if progress is not None:
+                    progress(min(1.0, (k0 + CHUNK_STEPS) / max(1, n_steps)))
+            except KeyboardInterrupt:  # Ctrl-C, or the progress callback: stop every group, keep what flew
+                stopped.append(True)
+                interrupted = True
+                wait(futures)
+                break
+            if all(g.finished for g in groups):
+                break
     wall = time.perf_counter() - t0
-    if progress is not None and not interrupted:
-        progress(1.0)
     return BatchResult(
         acc=me.acc,
         reasons=[END_REASONS[r] for r in reason],
