@@ -179,3 +179,23 @@ def test_results_do_not_depend_on_the_thread_count():
     one, two = run_batch(scen, 3.0, threads=1), run_batch(scen, 3.0, threads=2)
     assert one.metrics == two.metrics and one.reasons == two.reasons
     np.testing.assert_array_equal(one.acc, two.acc)
+
+
+def test_campaign_figure_is_readable():
+    """campaign.png: one labelled row per set (motors and class), axis labels in words with units, a short title."""
+    from hexfail_mj.viz.campaign_plot import campaign_figure
+
+    rows = [
+        {"failed": [1, 3, 5], "classification": "yaw_spinning", "recovered": 0, "yaw_sacrificed": 2, "lost": 0},
+        {"failed": [], "classification": "full", "recovered": 2, "yaw_sacrificed": 0, "lost": 0},
+    ]
+    ms = [
+        [{"max_position_error_m": 0.0, "max_tilt_deg": 0.3}] * 2,
+        [{"max_position_error_m": 1e-3, "max_tilt_deg": 0.2}] * 2,
+    ]
+    fig = campaign_figure(rows, ms, "2 runs per set, 4 s each")
+    labels = [t.get_text() for t in fig.axes[0].get_yticklabels()]
+    assert labels == ["1,3,5  (yaw_spinning)", "none  (full)"]
+    xlabels = [ax.get_xlabel() for ax in fig.axes]
+    assert xlabels == ["runs by verdict", "max deviation after the kill [m]", "max tilt after the kill [deg]"]
+    assert fig._suptitle.get_text() == "2 runs per set, 4 s each"

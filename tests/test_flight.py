@@ -278,3 +278,28 @@ def test_ppnnpn_recovers_a_single_failure():
     rec = fly(FlightConfig(failed=(1,), layout=PPNNPN, duration_s=8.0))
     assert verdict(rec) == "recovered"
     assert flight_metrics(rec)["final_position_error_m"] < 0.01
+
+
+def test_healthy_and_failed_flights_are_measured_over_the_same_window(p):
+    """Both from the kill time (2 s): the healthy flight's 4 deg start tilt is reported as the state
+    before the window, not as its max tilt; the state at the kill is the same for both (same start)."""
+    healthy = flight_metrics(fly(FlightConfig(duration_s=6.0)))
+    failed = flight_metrics(fly(FlightConfig(failed=(1, 3, 5), duration_s=6.0)))
+    assert healthy["max_tilt_deg"] < 1.0 and healthy["kill_tilt_deg"] < 1.0
+    assert healthy["kill_position_error_m"] == pytest.approx(failed["kill_position_error_m"], rel=1e-12)
+    assert healthy["max_position_error_m"] < 1e-3  # the start offset decays: no deviation is caused
+
+
+def test_a_drifting_heading_is_not_recovered():
+    """A heading that ends within 3 deg, turning slower than 0.05 rad/s, but moved 2 deg over the tail
+    (drifting through the band) is yaw_sacrificed; the same one settled is recovered."""
+    import math
+
+    from hexfail_mj.results.metrics import verdict_of
+
+    held = {"final_position_error_m": 0.01, "max_position_error_m": 0.01, "final_yaw_rate_rad_s": 0.01,
+            "tail_heading_error_rad": math.radians(2.0), "tail_heading_change_rad": math.radians(0.2)}  # fmt: skip
+    drifting = dict(held, tail_heading_change_rad=math.radians(2.0))
+    assert verdict_of(held, "duration") == "recovered"
+    assert verdict_of(drifting, "duration") == "yaw_sacrificed"
+    assert verdict_of(dict(held, tail_heading_error_rad=math.radians(4.0)), "duration") == "yaw_sacrificed"
