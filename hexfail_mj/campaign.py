@@ -1,11 +1,13 @@
 """``python -m hexfail_mj.campaign``: Monte Carlo failure campaigns on ``mujoco.batch.Batch``.
 
-Every run of a campaign steps in one Batch (MuJoCo 4's thread pool); one
-vectorised copy of the paper's controller serves them all. Each run draws
-an initial offset around Section 5.1's, a kill time, and optionally a plant
-mass and inertia spread (the controller keeps the nominal model, as a real
-one would). Verdicts and metrics come from the same functions as a single
-``fly`` (:mod:`hexfail_mj.results.metrics`), reduced step by step.
+The runs fly on ``mujoco.batch.Batch`` (one Batch per thread), each run's
+control step by the same compiled core as a single ``fly``
+(:mod:`hexfail_mj.sim.batch`). Each run draws an initial offset around
+Section 5.1's, a kill time, a body torque, and optionally a plant mass and
+inertia spread (the controller keeps the nominal model, as a real one
+would). Metrics are reduced while the runs fly, by the same compiled
+reduction as a single flight's; verdicts come from the same functions
+(:mod:`hexfail_mj.results.metrics`).
 
 Example::
 

@@ -123,8 +123,8 @@ def test_euler_and_rk4_same_verdicts():
         assert abs(flight_metrics(e)["final_position_error_m"] - flight_metrics(r)["final_position_error_m"]) < 0.05
 
 
-def test_inlined_state_equals_frames(p):
-    """The hot loop's inlined state conversion and control law equal the library's:
+def test_compiled_loop_state_and_law_equal_the_references(p):
+    """The compiled loop's state conversion and control law equal the numpy references:
     the recorded command is reproduced from the recorded state (frames.paper_states)
     by Controller.rotor_speeds, before and after the kill, spinning or not."""
     from hexfail_mj.analysis.controller import make_controller

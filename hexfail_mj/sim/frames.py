@@ -91,8 +91,8 @@ def paper_states(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
 def paper_state(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
     """Paper state x (12,) from a free joint's qpos (7) and qvel (6).
 
-    The flight's hot loop inlines this arithmetic for one state; tests keep
-    the two equal.
+    The compiled core has the same arithmetic for one state
+    (:func:`hexfail_mj.core.state.paper_state`); tests keep the two equal.
     """
     return paper_states(np.asarray(qpos)[None, :7], np.asarray(qvel)[None, :6])[0]
 
