@@ -25,7 +25,7 @@ from pathlib import Path
 import numba
 from numba import njit
 
-__all__ = ["kernel", "announce_compile", "CACHE_DIR"]
+__all__ = ["kernel", "announce_compile", "entry_point", "CACHE_DIR"]
 
 
 def _cache_dir() -> str:
@@ -76,3 +76,15 @@ def announce_compile(*dispatchers) -> None:
     _announced = True
     sys.stderr.write("hexfail_mj: compiling the flight core once (5-15 s); later runs load it from the cache\n")
     sys.stderr.flush()
+
+
+def entry_point(dispatcher, *args):
+    """The compiled ``dispatcher`` for the types of ``args``, to call without numba's type dispatch.
+
+    A kernel called thousands of times with the same (NamedTuple and array)
+    arguments, as the campaign's step is, spends about 5 us per call in
+    numba's dispatcher resolving their types, against 0.7 us for the compiled
+    entry point itself (``Dispatcher.compile`` returns it). The caller must
+    keep passing arguments of exactly these types.
+    """
+    return dispatcher.compile(tuple(numba.typeof(a) for a in args))

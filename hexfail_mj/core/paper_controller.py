@@ -68,10 +68,16 @@ def paper_command(tab, c, x, wr):
 
     Returns True when a command lies outside [0, sqrt(omega_max)] (it will be clipped).
     """
+    return paper_command_at(tab, c, x, math.cos(x[5]), math.sin(x[5]), wr)
+
+
+@kernel
+def paper_command_at(tab, c, x, cos_psi, sin_psi, wr):
+    """:func:`paper_command` with cos(psi) and sin(psi) given (the flight loop has them from R)."""
     sp = tab.setpoint
     ex, ey, ez = x[0] - sp[0], x[1] - sp[1], x[2] - sp[2]
     if tab.heading:
-        cs, sn = math.cos(x[5]), math.sin(x[5])
+        cs, sn = cos_psi, sin_psi
         ex, ey = cs * ex + sn * ey, cs * ey - sn * ex
     dpsi = wrap_angle(x[5] - sp[3])
     mk = tab.minus_K

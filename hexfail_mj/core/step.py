@@ -19,12 +19,13 @@ A run's variables are rows of :class:`Runs`; failure events are data (rows of
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
 from .jit import kernel
-from .paper_controller import clipped_speeds, paper_command
+from .paper_controller import clipped_speeds, paper_command_at
 from .plant import body_wrench, motors, spin_sum
 from .state import paper_state, rotation
 
@@ -138,7 +139,11 @@ def control_step(i, k, tab, pl, runs, qpos, qvel, ctrlrange, act):
     if pl.every != 1 and k % pl.every != 0:
         return False
     paper_state(qpos, qvel, R, x)
-    runs.saturated[i] = paper_command(tab, runs.config[i], x, wr)
+    # cos and sin of psi = atan2(-R_10, R_00) from R itself, cheaper than two more transcendentals
+    # (h = cos(theta); at theta = +-90 deg, where psi is arbitrary, from psi)
+    h = math.sqrt(R[0, 0] * R[0, 0] + R[1, 0] * R[1, 0])
+    cos_psi, sin_psi = (R[0, 0] / h, -R[1, 0] / h) if h > 0.0 else (math.cos(x[5]), math.sin(x[5]))
+    runs.saturated[i] = paper_command_at(tab, runs.config[i], x, cos_psi, sin_psi, wr)
     clipped_speeds(wr, tab.omega_r_max, omega_cmd)
     if pl.tau_s == 0.0:  # rotors follow at once; Eq 16's torque spread over the period
         om, alive = runs.omega[i], runs.alive[i]

@@ -26,7 +26,7 @@ from ..analysis.layout import PNPNPN
 from ..analysis.lqr import design_lqr
 from ..analysis.motors import rotor_indices
 from ..analysis.params import HexParams
-from ..core.jit import announce_compile
+from ..core.jit import announce_compile, entry_point
 from ..core.loops import Measure, batch_control
 from ..core.paper_controller import paper_tables
 from ..core.plant import plant_constants
@@ -131,12 +131,13 @@ class _Group:
 
     def advance(self, k0: int, k1: int, stop) -> None:
         VEL = mujoco.mjtStage.mjSTAGE_VEL.value
+        args = (self.tab, self.pl, self.runs, self.me, self.qpos, self.qvel, self.ctrl, self.xfrc, self.ctrlrange,
+                self.act, self.sensordata, self.legs, self.done, self.reason)  # fmt: skip
+        control = entry_point(batch_control, k0, self.n_steps, *args)
         for k in range(k0, k1):
             if self.finished or stop():
                 return
-            ended = batch_control(k, self.n_steps, self.tab, self.pl, self.runs, self.me, self.qpos, self.qvel,
-                                  self.ctrl, self.xfrc, self.ctrlrange, self.act, self.sensordata, self.legs,
-                                  self.done, self.reason)  # fmt: skip
+            ended = control(k, self.n_steps, *args)
             if k == self.n_steps:
                 self.finished = True
                 return
