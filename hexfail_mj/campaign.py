@@ -30,8 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .analysis.motors import motor_numbers, rotor_indices
 from .analysis.params import HexParams
-from .cli import ArgumentParser, UsageError, format_set, parse_rotor_set, run
+from .cli import ArgumentParser, UsageError, format_set, output_folder, parse_rotor_set, run
 from .sim.batch import BatchResult, Scenario, run_batch
 
 __all__ = [
@@ -68,6 +69,10 @@ class CampaignConfig:
     threads: int = 0
     torque_spread_nm: float = 1e-3
     params: HexParams = dataclasses.field(default_factory=HexParams)
+
+    def __post_init__(self) -> None:
+        """Failure sets as sorted tuples of motor numbers 1..6 (MotorNumberError otherwise)."""
+        object.__setattr__(self, "sets", tuple(motor_numbers(rotor_indices(s)) for s in self.sets))
 
 
 def draw_scenarios(cfg: CampaignConfig, timestep_s: float = 0.001) -> list[Scenario]:
@@ -261,12 +266,11 @@ def _parse(argv) -> tuple[CampaignConfig, Path, bool]:
             )
     if args.threads < 0:
         raise UsageError(f"--threads {args.threads}: must be >= 0 (0: all cores)")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {args.out!r} exists and is not a folder")
-    if not os.access(out if out.exists() else (out.parent if str(out.parent) else Path(".")), os.W_OK):
-        raise UsageError(f"--out {args.out!r} is not writable")
+    if args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: must be >= 0")
     from .analysis.params import HexParams
+
+    out = output_folder(args.out)  # last: every other option is valid by now
 
     cfg = CampaignConfig(
         tuple(sets),
@@ -363,7 +367,6 @@ def _main(argv) -> int:
     wall, interrupted = res.wall_s, res.interrupted
     if interrupted:
         print(f"{PROG}: interrupted; {len(finished)} of {len(cfg.sets)} sets had finished", file=sys.stderr)
-    out.mkdir(parents=True, exist_ok=True)
     summary = {
         "sets": rows,
         "by_acai_sign": by_acai_sign(rows),
@@ -383,7 +386,7 @@ def _main(argv) -> int:
         run_lines.append(
             ",".join(
                 [format_set(s.failed).replace(",", "-"), f"{s.at_s:.3f}", f"{s.mass_scale:.4f}", r, v]
-                + [f"{float(x):.6g}" for x in m.values()]
+                + ["" if x is None else f"{float(x):.6g}" for x in m.values()]
             )
         )
     _write_atomic(out / "runs.csv", "\n".join(run_lines) + "\n")

@@ -8,10 +8,12 @@ Motors are numbered 1..6, as everywhere in hexfail_mj's interfaces.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
-__all__ = ["UsageError", "parse_rotor_set", "ArgumentParser", "run", "format_set"]
+__all__ = ["UsageError", "parse_rotor_set", "ArgumentParser", "run", "format_set", "output_folder"]
 
 
 class UsageError(Exception):
@@ -25,14 +27,14 @@ class ArgumentParser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def parse_rotor_set(text: str, n: int = 6, allow_all_failed: bool = True) -> tuple[int, ...]:
+def parse_rotor_set(text: str, n: int = 6) -> tuple[int, ...]:
     """``"1,3,5"`` -> (1, 3, 5), sorted. ``""`` or ``"none"`` -> ().
 
     Raises UsageError for a bad number, a repeat, an empty item, or a motor
     outside 1..n.
     """
     text = text.strip()
-    if text.lower() in ("", "none", "0-"):
+    if text.lower() in ("", "none"):
         return ()
     out = []
     for item in text.split(","):
@@ -59,7 +61,7 @@ def format_set(failed: Sequence[int]) -> str:
 
 
 def run(prog: str, body: Callable[[], int]) -> int:
-    """Run a CLI body, turning UsageError (and ValueError from the library) into exit 2."""
+    """Run a CLI body: UsageError -> one line on stderr and exit 2; Ctrl-C -> exit 130; a closed pipe -> 0."""
     try:
         return body()
     except UsageError as e:
@@ -75,3 +77,17 @@ def run(prog: str, body: Callable[[], int]) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+
+
+def output_folder(path: str, option: str = "--out") -> Path:
+    """The folder ``path``, made if missing (with its parents) and checked writable, or a UsageError."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{option} {path!r} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UsageError(f"{option} {path!r}: cannot make the folder ({e.strerror or e})") from None
+    if not os.access(out, os.W_OK):
+        raise UsageError(f"{option} {path!r} is not writable")
+    return out

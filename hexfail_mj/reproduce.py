@@ -13,11 +13,10 @@ paper's text (README, "Reproducing the paper").
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-from .cli import ArgumentParser, UsageError, run
+from .cli import ArgumentParser, UsageError, output_folder, run
 
 __all__ = ["main", "scenarios", "run_scenario", "caption"]
 
@@ -90,10 +89,7 @@ def _main(argv) -> int:
     args = ap.parse_args(argv)
     if not (args.duration > 0 and np.isfinite(args.duration)):
         raise UsageError("--duration must be a positive number")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {args.out!r} exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(args.out)
     from .viz.plots import plot_eom
 
     for name, figs, failed, model, cic in scenarios():

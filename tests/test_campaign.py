@@ -32,7 +32,10 @@ def _assert_batch_equals_fly(cfg, p=None):
         assert res.reasons[i] == rec.end_reason
         assert verdict_of(res.metrics[i], res.reasons[i]) == verdict(rec, m)
         for k, v in m.items():
-            assert res.metrics[i][k] == pytest.approx(v, rel=1e-6, abs=1e-9), (s.failed, k)
+            if v is None or isinstance(v, bool):  # undefined for a flight that ended early; a flag
+                assert res.metrics[i][k] == v, (s.failed, k)
+            else:
+                assert res.metrics[i][k] == pytest.approx(v, rel=1e-6, abs=1e-9), (s.failed, k)
     return res
 
 

@@ -77,19 +77,20 @@ def test_compiled_state_equals_frames():
 
 def test_motor_lag_is_the_exact_first_order_step():
     """Omega(t + dt) = Omega_c + (Omega - Omega_c) exp(-dt / tau), the command capped at omega_max
-    and 0 for a dead motor; the returned dOmega_R/dt is sum (-s_i)(Omega_c - Omega)/tau over the
-    living rotors (a dead rotor's spin-down exerts no torque on the body)."""
+    and 0 for a dead motor; the returned dOmega_R/dt is the living rotors' (Omega_R(t + dt) - Omega_R(t)) / dt,
+    so that Eq 16's torque held over the step passes exactly their change of angular momentum (a dead
+    rotor's spin-down exerts no torque on the body)."""
     p = HexParams(motor_tau_s=0.03, omega_max=600.0)
     pl = plant_constants(p, PNPNPN, 0.001, 1)
-    omega = np.array([300.0, 350.0, 400.0, 450.0, 500.0, 550.0])
+    start = np.array([300.0, 350.0, 400.0, 450.0, 500.0, 550.0])
+    omega = start.copy()
     cmd = np.array([400.0, 200.0, 700.0, 450.0, 0.0, 600.0])
     alive = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 0.0])
     target = np.minimum(cmd, 600.0) * alive
-    expected = target + (omega - target) * math.exp(-0.001 / 0.03)
+    expected = target + (start - target) * math.exp(-0.001 / 0.03)
     wR_dot = motors(pl, cmd, alive, omega)
     np.testing.assert_allclose(omega, expected, rtol=1e-14)
-    start = np.array([300.0, 350.0, 400.0, 450.0, 500.0, 550.0])
-    assert wR_dot == pytest.approx(float(pl.spin @ ((target - start) * alive)) / 0.03)
+    assert wR_dot * 0.001 == pytest.approx(float(pl.spin @ ((expected - start) * alive)), rel=1e-12)
 
 
 def test_body_wrench_equals_eq_8_9_15_16():

@@ -149,7 +149,9 @@ def test_rotor_inertia_needs_motor_lag():
     """J_r = 3.357e-5 (Luukkonen 2011) with the paper's d: the yaw counter torque
     (Eq 16) of instantaneous rotors destabilises the sampled yaw loop; a 20 ms
     motor lag makes the same vehicle fly (see HexParams.J_r)."""
-    instant = fly(FlightConfig(params=HexParams(J_r=3.357e-5), duration_s=6.0))
+    with pytest.raises(FlightConfigError, match="a rotor inertia needs a motor lag"):
+        FlightConfig(params=HexParams(J_r=3.357e-5)).validate()
+    instant = fly(FlightConfig(params=HexParams(J_r=3.357e-5), duration_s=6.0, allow_unstable=True))
     lagged = fly(FlightConfig(params=HexParams(J_r=3.357e-5, motor_tau_s=0.02), duration_s=6.0))
     assert verdict(instant) == "lost"
     assert flight_metrics(lagged)["final_position_error_m"] < 0.01
@@ -181,18 +183,19 @@ def test_trim_respects_rotor_limit():
     "kw,msg",
     [
         (dict(at_s=-1.0), "at_s=-1.0: must be a finite number >= 0"),
-        (dict(failed=(1,), at_s=11.0), "at_s=11.0: the kill must lie within the flight: 0 <= at_s < 10 s"),
+        (dict(failed=(1,), at_s=11.0), "at_s=11.0: the kill must lie within the flight: 0 <= at_s <= 9.998 s"),
         (dict(integrator="rk45"), "integrator='rk45': must be one of euler, rk4"),
         (dict(duration_s=0.0), "duration_s=0.0: must be a finite number > 0"),
         (dict(duration_s=float("nan")), "duration_s=nan: must be a finite number > 0"),
         (dict(control_rate_hz=300.0), "control_rate_hz=300.0: must divide the physics rate 1000 Hz"),
-        (dict(control_rate_hz=250.0), "control_rate_hz=250.0: the sampled loop of the paper's LQR is unstable below "
-         "about 320 Hz; the slowest stable rate dividing 1000 Hz is 333.3 Hz"),
+        (dict(control_rate_hz=250.0), "control_rate_hz=250.0: the sampled loop of the paper's LQR is unstable at "
+         "this rate (spectral radius 1.488); the slowest stable rate dividing 1000 Hz is 333.3 Hz"),
+        (dict(params=HexParams(motor_tau_s=1e-4)), "motor_tau_s=0.0001: must be 0 (instant motors) or >= the step"),
         (dict(record_rate_hz=300.0), "record_rate_hz=300.0: must divide the control rate 1000 Hz"),
         (dict(altitude_m=0.21), "altitude_m=0.21: must be above 0.256 m: below that, the start state"),
-        # 1e9 + 2 samples x (pose 7 + velocity 6 + three rotor series 3 x 6 + paper state 12 floats, 1 flag byte)
+        # 1e9 + 2 samples x (pose 7 + velocity 6 + two rotor series 2 x 6 + paper state 12 floats, 1 flag byte)
         (dict(duration_s=1e6, max_record_bytes=2**30), f"duration_s=1000000.0: the record would need "
-         f"{(10**9 + 2) * (8 * (7 + 6 + 18 + 12) + 1) / 2**30:.3g} GiB, over the limit of 1 GiB (max_record_bytes); "
+         f"{(10**9 + 2) * (8 * (7 + 6 + 12 + 12) + 1) / 2**30:.3g} GiB, over the limit of 1 GiB (max_record_bytes); "
          "record less often (record_rate_hz) or fly shorter"),
     ],
 )  # fmt: skip
@@ -218,8 +221,7 @@ def test_sampled_loop_stability_matches_mujoco():
     K = design_lqr(p=HexParams()).K
     assert sampled_spectral_radius(K, HexParams(), 1000 / 3) < 1 < sampled_spectral_radius(K, HexParams(), 250)
     assert verdict(fly(FlightConfig(control_rate_hz=1000 / 3, duration_s=4.0))) == "recovered"
-    unstable = FlightConfig(control_rate_hz=250.0, duration_s=4.0)
-    object.__setattr__(unstable, "validate", lambda: None)  # fly it anyway, to show why it is refused
+    unstable = FlightConfig(control_rate_hz=250.0, duration_s=4.0, allow_unstable=True)  # fly it to show why
     assert fly(unstable).end_reason == "attitude_lost"
 
 

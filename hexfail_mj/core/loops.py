@@ -42,14 +42,13 @@ class Measure(NamedTuple):
 class Record(NamedTuple):
     """A single flight's record, one row every ``every`` physics steps (a multiple of the control decimation).
 
-    q (S, 7), v (S, 6): MuJoCo's free-joint pose and velocity; wr, cmd, omega (S, n):
-    unclipped Omega_r, commanded and produced rotor speeds; sat (S,): clipped command.
+    q (S, 7), v (S, 6): MuJoCo's free-joint pose and velocity; cmd, omega (S, n):
+    commanded and produced rotor speeds; sat (S,): the command was clipped.
     """
 
     every: int
     q: np.ndarray
     v: np.ndarray
-    wr: np.ndarray
     cmd: np.ndarray
     omega: np.ndarray
     sat: np.ndarray
@@ -70,8 +69,7 @@ def record(j, runs, qpos, qvel, rec):
         rec.q[j, a] = qpos[a]
     for a in range(6):
         rec.v[j, a] = qvel[a]
-    for a in range(rec.wr.shape[1]):
-        rec.wr[j, a] = runs.wr[0, a]
+    for a in range(rec.cmd.shape[1]):
         rec.cmd[j, a] = runs.omega_cmd[0, a]
         rec.omega[j, a] = runs.omega[0, a]
     rec.sat[j] = runs.saturated[0]

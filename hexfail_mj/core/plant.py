@@ -86,15 +86,18 @@ def spin_sum(spin, omega):
 def motors(pl, omega_cmd, alive, omega):
     """Advance the produced rotor speeds ``omega`` one physics step toward the command.
 
-    Returns dOmega_R/dt over the step (for Eq 16). Only for tau > 0; with
-    instantaneous motors the control step sets omega itself.
+    Returns the mean dOmega_R/dt over the step, (Omega_R(t + dt) - Omega_R(t)) / dt
+    of the living rotors, so that Eq 16's torque held over the step passes
+    exactly the rotors' change of angular momentum to the body. Only for
+    tau > 0; with instantaneous motors the control step sets omega itself.
     """
     d = 0.0
     for i in range(omega.shape[0]):
         target = min(omega_cmd[i], pl.omega_max) * alive[i]
-        d += pl.spin[i] * ((target - omega[i]) * alive[i])
-        omega[i] = target + (omega[i] - target) * pl.lag
-    return d / pl.tau_s
+        new = target + (omega[i] - target) * pl.lag
+        d += pl.spin[i] * ((new - omega[i]) * alive[i])
+        omega[i] = new
+    return d / pl.dt
 
 
 @kernel

@@ -27,7 +27,7 @@ import numpy as np
 from .jit import kernel
 from .state import wrap_angle
 
-__all__ = ["ACC_SIZE", "new_accumulators", "accumulate", "reduce_samples", "reduction_windows"]
+__all__ = ["ACC_SIZE", "new_accumulators", "accumulate", "reduce_samples", "reference_time", "reduction_windows"]
 
 # Accumulator slots (one row per run)
 N_SAMPLES = 0
@@ -45,7 +45,8 @@ MAX_ABS_R = 11  # max |r| [rad/s]
 REF_X = 12  # 12 slots: the state at the reference time (the kill)
 LAST_X = 24  # 12 slots: the last sample's state
 LAST_T = 36  # time of the last sample [s]
-ACC_SIZE = 37
+GROWTH_N = 37  # samples after growth_ref_s
+ACC_SIZE = 38
 
 
 def new_accumulators(N: int) -> np.ndarray:
@@ -93,6 +94,8 @@ def accumulate(acc, t, x, cos_tilt, omega, saturated, setpoint, tail_start_s, gr
             acc[TAIL_MAX_HEADING_ERR] = h
     if t <= growth_ref_s:
         acc[R_GROWTH_REF] = x[11]
+    else:
+        acc[GROWTH_N] += 1.0
     for j in range(12):
         acc[LAST_X + j] = x[j]
     acc[LAST_T] = t
@@ -104,6 +107,13 @@ def reduce_samples(T, X, Omega, Sat, setpoint, tail_start_s, growth_ref_s, acc):
     for s in range(X.shape[0]):
         accumulate(acc, T[s], X[s], math.cos(X[s, 3]) * math.cos(X[s, 4]), Omega[s], Sat[s], setpoint,
                    tail_start_s, growth_ref_s)  # fmt: skip
+
+
+def reference_time(at_s: float, end_s: float, period_s: float) -> float:
+    """Where a flight's metrics start [s]: its kill time ``at_s``, if that leaves at least two
+    control periods before the end; otherwise the start (a healthy flight shorter than its default
+    kill time)."""
+    return at_s if at_s <= end_s - 2.0 * period_s else 0.0
 
 
 def reduction_windows(reference_s: float, end_s: float) -> tuple[float, float]:

@@ -150,7 +150,8 @@ def control_step(i, k, tab, pl, runs, qpos, qvel, ctrlrange, act):
         for j in range(om.shape[0]):
             om[j] = omega_cmd[j] * alive[j]
         wR = spin_sum(pl.spin, om)
-        runs.wR_dot[i] = (wR - runs.wR_prev[i]) / pl.period
+        # no jump before the first command: the EOM simulation starts from rest too
+        runs.wR_dot[i] = (wR - runs.wR_prev[i]) / pl.period if k > 0 else 0.0
         runs.wR_prev[i] = wR
     return True
 

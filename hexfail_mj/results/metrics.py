@@ -83,7 +83,7 @@ def speed(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sum(x[..., 6:9] * x[..., 6:9], axis=-1))
 
 
-def metrics_from_accumulators(acc: np.ndarray, setpoint, period_s: float, horizon_s: float) -> dict:
+def metrics_from_accumulators(acc: np.ndarray, setpoint, period_s: float) -> dict:
     """The metrics of one flight from its reductions (a row of :mod:`hexfail_mj.core.reduce`).
 
     Keys (SI units): ``max_position_error_m`` (the deviation the failure
@@ -94,12 +94,15 @@ def metrics_from_accumulators(acc: np.ndarray, setpoint, period_s: float, horizo
     ``tail_heading_error_rad`` (max over the tail), ``tail_heading_change_rad``,
     ``peak_rotor_speed_rad_s``, ``saturated_s``, the reference state's
     ``kill_position_error_m``, ``kill_tilt_deg``, ``kill_yaw_rate_rad_s``, and
-    ``horizon_s`` (how long the verdict was tested for).
+    ``horizon_s`` (the time of the last sample: how long the verdict was
+    tested for). ``yaw_rate_growing`` and the tail's values are None for a
+    flight that ended before its last second or its tail.
     """
     ref = acc[r.REF_X : r.REF_X + 12]
     last = acc[r.LAST_X : r.LAST_X + 12]
     r_end, r_ref = float(last[11]), float(acc[r.R_GROWTH_REF])
     kill_err = float(position_error(ref, setpoint))
+    tail = acc[r.TAIL_N] > 0  # the flight reached its tail (else: it ended early, and the tail is undefined)
     return {
         "max_position_error_m": max(0.0, math.sqrt(acc[r.MAX_ERR2]) - kill_err),
         "final_position_error_m": float(position_error(last, setpoint)),
@@ -107,23 +110,25 @@ def metrics_from_accumulators(acc: np.ndarray, setpoint, period_s: float, horizo
         "max_tilt_deg": math.degrees(math.acos(min(1.0, max(-1.0, acc[r.MIN_COS_TILT])))),
         "final_yaw_rate_rad_s": r_end,
         "max_yaw_rate_rad_s": float(acc[r.MAX_ABS_R]),
-        "yaw_rate_growing": bool(abs(r_end) > YAW_RATE_HELD and abs(r_end) > abs(r_ref) + YAW_GROWTH_RAD_S),
+        "yaw_rate_growing": (
+            bool(abs(r_end) > YAW_RATE_HELD and abs(r_end) > abs(r_ref) + YAW_GROWTH_RAD_S) if acc[r.GROWTH_N] else None
+        ),
         "final_heading_error_rad": float(heading_error(last, setpoint)),
-        "tail_heading_error_rad": float(acc[r.TAIL_MAX_HEADING_ERR]),
-        "tail_heading_change_rad": abs(float(acc[r.PSI_UNWRAPPED] - acc[r.TAIL_PSI0])),
+        "tail_heading_error_rad": float(acc[r.TAIL_MAX_HEADING_ERR]) if tail else None,
+        "tail_heading_change_rad": abs(float(acc[r.PSI_UNWRAPPED] - acc[r.TAIL_PSI0])) if tail else None,
         "peak_rotor_speed_rad_s": float(acc[r.PEAK_OMEGA]),
         "saturated_s": float(acc[r.SAT_SAMPLES] * period_s),
         "kill_position_error_m": kill_err,
         "kill_tilt_deg": float(tilt_deg(ref)),
         "kill_yaw_rate_rad_s": float(ref[11]),
-        "horizon_s": float(horizon_s),
+        "horizon_s": float(acc[r.LAST_T]),
     }
 
 
 def flight_metrics(rec: FlightRecord) -> dict:
     """The metrics of a flight (:func:`metrics_from_accumulators`), as its loop reduced them."""
     cfg = rec.config
-    return metrics_from_accumulators(rec.acc, rec.setpoint, 1.0 / cfg.control_rate_hz, cfg.duration_s)
+    return metrics_from_accumulators(rec.acc, rec.setpoint, cfg.steps_per_control * cfg.timestep_s)
 
 
 def verdict_of(m: dict, end_reason: str) -> str:
@@ -131,6 +136,8 @@ def verdict_of(m: dict, end_reason: str) -> str:
     if end_reason != "duration":
         return "lost"
     if m["final_position_error_m"] > HOLD_M or m["max_position_error_m"] > LOST_M:
+        return "lost"
+    if m["tail_heading_error_rad"] is None:  # ended before its tail: it did not fly its duration
         return "lost"
     if (
         abs(m["final_yaw_rate_rad_s"]) <= YAW_RATE_HELD

@@ -30,9 +30,9 @@ from ..core.jit import announce_compile, entry_point
 from ..core.loops import Measure, batch_control
 from ..core.paper_controller import paper_tables
 from ..core.plant import plant_constants
-from ..core.reduce import new_accumulators, reduction_windows
+from ..core.reduce import new_accumulators, reduction_windows, reference_time
 from ..core.step import new_runs
-from .flight import END_REASONS, contact_sensors, failure_events
+from .flight import DIVERGENCE_WARNINGS, END_REASONS, contact_sensors, failure_events
 from .frames import mujoco_state
 from .model import load_model, rotor_ids
 
@@ -79,16 +79,13 @@ class BatchResult:
         """Each run's metrics (:func:`hexfail_mj.results.metrics.metrics_from_accumulators`)."""
         from ..results.metrics import metrics_from_accumulators
 
-        return [
-            metrics_from_accumulators(self.acc[i], self.setpoint, self.period_s, self.duration_s)
-            for i in range(len(self.reasons))
-        ]
+        return [metrics_from_accumulators(self.acc[i], self.setpoint, self.period_s) for i in range(len(self.reasons))]
 
 
-def _slice(nt, a: int, b: int):
-    """Rows a:b of every array of a NamedTuple of per-run arrays (views: the kernel writes through)."""
-    return type(nt)(*(v[a:b] if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == n else v for v, n in
-                      zip(nt, [len(nt[0])] * len(nt), strict=True)))  # fmt: skip
+def _rows(nt, a: int, b: int, keep=()):
+    """Rows a:b of every per-run array of a NamedTuple (views: the kernel writes through); ``keep``
+    names the fields that are not per run."""
+    return type(nt)(**{f: (v if f in keep else v[a:b]) for f, v in zip(nt._fields, nt, strict=True)})
 
 
 class _Group:
@@ -102,7 +99,7 @@ class _Group:
     def __init__(self, model, scenarios, a: int, b: int, shared):
         tab, pl, runs, me, n_steps, done, reason, setpoint = shared
         self.tab, self.pl, self.n_steps = tab, pl, n_steps
-        self.runs, self.me = _slice(runs, a, b), _slice(me, a, b)._replace(setpoint=setpoint)
+        self.runs, self.me = _rows(runs, a, b), _rows(me, a, b, keep=("setpoint",))
         self.done, self.reason = done[a:b], reason[a:b]
         group, n = scenarios[a:b], b - a
         self.batch = batch = Batch(model, n, nthread=1, persistent=True)
@@ -170,8 +167,8 @@ def run_batch(
     Metrics count from each run's kill time ``at_s`` (a healthy run's too,
     when it lies within the flight; from the start otherwise), as a single
     flight's do. ``progress(fraction)`` is called now and then, from the
-    calling thread; an exception it raises (or Ctrl-C) stops the campaign,
-    which then returns what had been flown with ``interrupted`` set.
+    calling thread; a KeyboardInterrupt it raises (or Ctrl-C) stops the
+    campaign, which then returns what had been flown with ``interrupted`` set.
     """
     p = p or HexParams()
     N = len(scenarios)
@@ -191,11 +188,13 @@ def run_batch(
     pl = plant_constants(p, PNPNPN, dt, 1)
     kill = [int(round(s.at_s / dt)) for s in scenarios]
     events = [
-        failure_events(rotor_indices(s.failed), k, k + int(round(detect_delay_s / dt)), config_of.get(s.failed, 0))
+        failure_events(
+            rotor_indices(s.failed), k, min(n_steps + 1, k + round(detect_delay_s / dt)), config_of.get(s.failed, 0)
+        )
         for s, k in zip(scenarios, kill, strict=True)
     ]
     runs = new_runs(events, configs[0].omega_r_bar ** 2, pl.spin, [s.torque_nm for s in scenarios])
-    ref_s = [s.at_s if s.at_s <= duration_s else 0.0 for s in scenarios]
+    ref_s = [reference_time(s.at_s, duration_s, dt) for s in scenarios]
     windows = np.array([reduction_windows(t, duration_s) for t in ref_s]).reshape(N, 2)
     me = Measure(
         count_from=np.array([int(round(t / dt)) for t in ref_s], dtype=np.int64),
@@ -232,6 +231,9 @@ def run_batch(
             if all(g.finished for g in groups):
                 break
     wall = time.perf_counter() - t0
+    for g, (a, b) in zip(groups, zip(bounds[:-1], bounds[1:], strict=True), strict=True):
+        blown = g.batch.warning[:, list(DIVERGENCE_WARNINGS), 1].any(axis=1)  # MuJoCo reset these mid-flight
+        reason[int(a) : int(b)][blown] = END_REASONS.index("diverged")
     return BatchResult(
         acc=me.acc,
         reasons=[END_REASONS[r] for r in reason],

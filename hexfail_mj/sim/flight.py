@@ -36,19 +36,25 @@ from ..analysis.layout import PNPNPN, RotorLayout
 from ..analysis.lqr import design_lqr
 from ..analysis.motors import motor_numbers, rotor_indices
 from ..analysis.params import HexParams
-from ..analysis.sampling import slowest_stable_rate
+from ..analysis.sampling import sampled_spectral_radius, slowest_stable_rate
 from ..core.jit import announce_compile
 from ..core.loops import Measure, Record, fly_loop
 from ..core.paper_controller import paper_tables
 from ..core.plant import plant_constants
-from ..core.reduce import new_accumulators, reduction_windows
+from ..core.reduce import new_accumulators, reduction_windows, reference_time
 from ..core.step import KILL, SWITCH, new_runs
 from .frames import mujoco_state, paper_states
 from .model import load_model, rotor_ids
 
 __all__ = ["FlightConfig", "FlightRecord", "fly", "FlightConfigError", "END_REASONS", "INTEGRATORS"]
 
-END_REASONS = ("duration", "ground_contact", "attitude_lost")
+END_REASONS = ("duration", "ground_contact", "attitude_lost", "diverged")
+
+#: MuJoCo's warnings that mean the simulation blew up (it then resets the data and goes on).
+DIVERGENCE_WARNINGS = tuple(
+    int(w)
+    for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL)
+)
 
 #: MuJoCo integrators by name: Euler (MuJoCo's default, semi-implicit) is the
 #: default here; RK4 reproduces the paper's EOM to 1e-7 m (tests/test_flight.py).
@@ -109,6 +115,10 @@ class FlightConfig:
     max_record_bytes : int, optional
         Refuse a flight whose record would need more memory [bytes]; by
         default half of this machine's physical memory.
+    allow_unstable : bool
+        Fly configurations known to be unstable (a control rate whose sampled
+        loop diverges, a rotor inertia without motor lag) instead of refusing
+        them: for showing why they are refused.
     disturbance_torque_nm : tuple of 3 floats
         A constant torque in the paper's body frame (FRD) [N m], e.g. a
         centre of mass off the rotor plane's centre (1e-3 N m is 0.04 mm).
@@ -131,6 +141,7 @@ class FlightConfig:
     disturbance_torque_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     record_rate_hz: float | None = None
     max_record_bytes: int | None = None
+    allow_unstable: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "failed", motor_numbers(rotor_indices(self.failed, self.layout.n_rotors)))
@@ -142,19 +153,26 @@ class FlightConfig:
 
     @property
     def reference_s(self) -> float:
-        """Where the metrics start [s]: the kill time, if it lies within the flight; else 0."""
-        return self.at_s if self.at_s <= self.duration_s else 0.0
+        """Where the metrics start [s]: the kill time, if it leaves two control periods of flight; else 0."""
+        return reference_time(self.at_s, self.duration_s, self.steps_per_control * self.timestep_s)
+
+    @property
+    def steps_per_control(self) -> int:
+        """Physics steps per control update (the control rate snapped to a divisor of the physics rate)."""
+        return int(round(1.0 / (self.control_rate_hz * self.timestep_s)))
 
     @property
     def steps_per_record(self) -> int:
-        """Physics steps between two recorded samples."""
-        rate = self.control_rate_hz if self.record_rate_hz is None else self.record_rate_hz
-        return int(round(1.0 / (rate * self.timestep_s)))
+        """Physics steps between two recorded samples (a multiple of :attr:`steps_per_control`)."""
+        if self.record_rate_hz is None:
+            return self.steps_per_control
+        return int(round(1.0 / (self.record_rate_hz * self.timestep_s)))
 
     def record_bytes(self) -> int:
-        """Memory the record needs [bytes]: pose, velocity and three rotor series per sample."""
+        """Memory the record needs [bytes]: per sample the pose, velocity, commanded and produced rotor
+        speeds, the saturation flag, and the paper state computed from them at the end."""
         samples = int(round(self.duration_s / self.timestep_s)) // self.steps_per_record + 2
-        return samples * (8 * (7 + 6 + 3 * self.layout.n_rotors) + 1 + 8 * 12)
+        return samples * (8 * (7 + 6 + 2 * self.layout.n_rotors + 12) + 1)
 
     def validate(self) -> None:
         """Raise :class:`FlightConfigError` naming the first field outside its range."""
@@ -162,9 +180,12 @@ class FlightConfig:
             v = getattr(self, name)
             if not _finite(v) or v <= 0:
                 raise FlightConfigError(name, v, "must be a finite number > 0")
-        if self.failed and (not _finite(self.at_s) or not 0 <= self.at_s < self.duration_s):
+        last = self.duration_s - 2.0 / self.control_rate_hz  # two control samples after the kill
+        if self.failed and (not _finite(self.at_s) or not 0 <= self.at_s <= last):
             raise FlightConfigError(
-                "at_s", self.at_s, f"the kill must lie within the flight: 0 <= at_s < {self.duration_s:g} s"
+                "at_s",
+                self.at_s,
+                f"the kill must lie within the flight: 0 <= at_s <= {last:g} s (2 control periods before its end)",
             )
         if not _finite(self.at_s) or self.at_s < 0:
             raise FlightConfigError("at_s", self.at_s, "must be a finite number >= 0")
@@ -172,26 +193,37 @@ class FlightConfig:
             raise FlightConfigError("detect_delay_s", self.detect_delay_s, "must be a finite number >= 0")
         physics_hz = 1.0 / self.timestep_s
         ratio = physics_hz / self.control_rate_hz
-        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+        if ratio < 1 - 1e-3 or abs(ratio - round(ratio)) > 1e-3 * ratio:  # 333.3 stands for 1000/3
             raise FlightConfigError(
                 "control_rate_hz", self.control_rate_hz, f"must divide the physics rate {physics_hz:g} Hz"
             )
+        rate = physics_hz / round(ratio)
         slowest = _slowest_stable_rate(self.params, physics_hz)
-        if self.control_rate_hz < slowest * (1 - 1e-9):
+        if rate < slowest * (1 - 1e-9) and not self.allow_unstable:
+            rho = _spectral_radius(self.params, rate)
             raise FlightConfigError(
                 "control_rate_hz",
                 self.control_rate_hz,
-                f"the sampled loop of the paper's LQR is unstable below about 320 Hz; the slowest stable rate "
-                f"dividing {physics_hz:g} Hz is {slowest:.4g} Hz (docs/method.md, 'sampled loop')",
+                f"the sampled loop of the paper's LQR is unstable at this rate (spectral radius {rho:.3f}); the "
+                f"slowest stable rate dividing {physics_hz:g} Hz is {slowest:.4g} Hz (docs/method.md, 'sampled "
+                "control')",
+            )
+        tau, J_r = self.params.motor_tau_s, self.params.J_r
+        if 0 < tau < self.timestep_s:
+            raise FlightConfigError(
+                "motor_tau_s", tau, f"must be 0 (instant motors) or >= the step {self.timestep_s:g} s"
+            )
+        if J_r > 0 and tau < 0.02 and not self.allow_unstable:
+            raise FlightConfigError(
+                "J_r",
+                J_r,
+                "a rotor inertia needs a motor lag motor_tau_s >= 0.02 s: with instant rotors the yaw counter "
+                "torque (Eq 16) destabilises the sampled yaw loop (docs/method.md, erratum E17)",
             )
         if self.record_rate_hz is not None:
-            r = self.record_rate_hz / self.control_rate_hz
-            if (
-                not _finite(self.record_rate_hz)
-                or self.record_rate_hz <= 0
-                or r > 1 + 1e-9
-                or abs(1 / r - round(1 / r)) > 1e-6
-            ):
+            ok = _finite(self.record_rate_hz) and 0 < self.record_rate_hz <= self.control_rate_hz * (1 + 1e-9)
+            steps = 1.0 / (self.record_rate_hz * self.timestep_s) if ok else 0.0
+            if not ok or abs(steps - round(steps)) > 1e-6 * steps or round(steps) % self.steps_per_control:
                 raise FlightConfigError(
                     "record_rate_hz", self.record_rate_hz, f"must divide the control rate {self.control_rate_hz:g} Hz"
                 )
@@ -234,6 +266,10 @@ def _default_memory_limit() -> int:
 @functools.lru_cache(maxsize=32)
 def _slowest_stable_rate(p: HexParams, physics_hz: float) -> float:
     return slowest_stable_rate(design_lqr(p=p).K, p, physics_hz)
+
+
+def _spectral_radius(p: HexParams, rate_hz: float) -> float:
+    return sampled_spectral_radius(design_lqr(p=p).K, p, rate_hz)
 
 
 @functools.lru_cache(maxsize=32)
@@ -379,10 +415,10 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
 
     healthy, failure = _controllers(cfg, K)
     dt = cfg.timestep_s
-    every = int(round(1.0 / (cfg.control_rate_hz * dt)))
+    every = cfg.steps_per_control
     n_steps = int(round(cfg.duration_s / dt))
     kill_step = int(round(cfg.at_s / dt))
-    switch_step = int(round((cfg.at_s + cfg.detect_delay_s) / dt))
+    switch_step = min(n_steps + 1, round((cfg.at_s + cfg.detect_delay_s) / dt))  # after the end: never
     pl = plant_constants(p, layout, dt, every)
     tail_start, growth_ref = reduction_windows(cfg.reference_s, cfg.duration_s)
     runs = new_runs(
@@ -402,7 +438,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     S = n_steps // cfg.steps_per_record + 2
     rec = Record(
         cfg.steps_per_record,
-        *(np.empty((S, w)) for w in (7, 6, n, n, n)),
+        *(np.empty((S, w)) for w in (7, 6, n, n)),
         np.empty(S, dtype=np.bool_),
     )
     announce_compile(fly_loop)
@@ -415,6 +451,8 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     )  # fmt: skip
     loop_wall_s = time.perf_counter() - t0
 
+    if any(data.warning[w].number for w in DIVERGENCE_WARNINGS):
+        reason = END_REASONS.index("diverged")  # MuJoCo reset the state mid-flight: nothing after it is physics
     end_reason = END_REASONS[reason]
     t_s = np.arange(j) * (cfg.steps_per_record * dt)
     if reason:
@@ -430,10 +468,10 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
         config=cfg,
         t_s=t_s,
         x=paper_states(rec.q[:j], rec.v[:j]),
-        qpos=rec.q[:j].copy(),
-        omega_cmd=rec.cmd[:j].copy(),
-        omega=rec.omega[:j].copy(),
-        saturated=rec.sat[:j].copy(),
+        qpos=rec.q[:j],
+        omega_cmd=rec.cmd[:j],
+        omega=rec.omega[:j],
+        saturated=rec.sat[:j],
         events=tuple(events),
         end_reason=end_reason,
         setpoint=setpoint,
