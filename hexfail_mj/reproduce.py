@@ -61,7 +61,7 @@ def run_scenario(failed, model: str, controllable_ic: bool, t_end_s: float = 10.
 def caption(rec) -> str | None:
     """A note for a figure whose commanded yaw moment saw-tooths, else None.
 
-    The controller feeds back the heading error wrapped to (-pi, pi]
+    The controller feeds back the heading error wrapped to [-pi, pi)
     (:meth:`hexfail_mj.analysis.controller.Controller.state_error`), so while
     psi runs away (a yaw-released trim spinning up) the commanded
     Delta M_psi = -K Delta x jumps at every half turn of the wrapped error:

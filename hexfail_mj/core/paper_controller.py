@@ -13,7 +13,7 @@ a flight switches rows when its controller learns of a failure.
 
 The state error is :math:`\Delta x = x - \bar x` with the position error in
 the heading frame (LVLH rotated by psi; the paper's at psi = 0) or in LVLH,
-and psi wrapped to (-pi, pi] (see :class:`hexfail_mj.analysis.controller.Controller`,
+and psi wrapped to [-pi, pi) (see :class:`hexfail_mj.analysis.controller.Controller`,
 the readable numpy reference that tests hold this equal to).
 """
 

@@ -74,7 +74,7 @@ def tilt_deg(x: np.ndarray) -> np.ndarray:
 
 
 def heading_error(x: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
-    """psi - psi_setpoint wrapped to (-pi, pi]."""
+    """psi - psi_setpoint wrapped to [-pi, pi)."""
     return (x[..., 5] - np.asarray(setpoint)[..., 3] + np.pi) % (2 * np.pi) - np.pi
 
 
