@@ -139,7 +139,7 @@ def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
         scen = draw_scenarios(cfg)
         run_batch(scen[:2], duration_s=0.01)  # warm: compiled code loaded
         steps = int(round(duration_s / 0.001))
-        rates, ceilings, ratios = [], [], []
+        rates, ceilings, ratios, shares = [], [], [], []
         for _ in range(repeats):
             model = load_model()
             model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
@@ -155,12 +155,14 @@ def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
             rates.append(rate)
             ceilings.append(ceiling)
             ratios.append(rate / ceiling)
+            shares.append(res.physics_share)
         out.append(
             {
                 "n_sims": n,
                 "sim_s_per_wall_s": statistics.median(rates),
                 "ceiling_sim_s_per_wall_s": statistics.median(ceilings),
                 "ratio": statistics.median(ratios),
+                "physics_share": statistics.median(shares),
             }
         )
     return out
@@ -249,7 +251,8 @@ def _main(argv) -> int:
     for c in res["campaign"]:
         print(
             f"campaign    : N={c['n_sims']:>5}: {c['sim_s_per_wall_s']:.0f} sim-s/wall-s vs ceiling "
-            f"{c['ceiling_sim_s_per_wall_s']:.0f} -> {100 * c['ratio']:.0f}% (target >= 90%)"
+            f"{c['ceiling_sim_s_per_wall_s']:.0f} -> {100 * c['ratio']:.0f}% (target >= 90%); "
+            f"{100 * c['physics_share']:.0f}% of the time inside Batch.step"
         )
     print(
         f"video       : {v['total_s']:.2f} s = physics {v['physics_s']:.2f} + render {v['render_s']:.2f} "

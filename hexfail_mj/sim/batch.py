@@ -66,6 +66,7 @@ class BatchResult:
     setpoint: np.ndarray
     period_s: float
     duration_s: float
+    physics_share: float = 0.0
 
     @property
     def simulated_s(self) -> float:
@@ -125,6 +126,7 @@ class _Group:
         self.act, self.legs = rotor_ids(model), contact_sensors(model)
         self.live = None  # all runs
         self.finished = n == 0
+        self.physics_s = 0.0  # wall time inside Batch.step
 
     def advance(self, k0: int, k1: int, stop) -> None:
         VEL = mujoco.mjtStage.mjSTAGE_VEL.value
@@ -143,7 +145,9 @@ class _Group:
                 if self.live.size == 0:
                     self.finished = True
                     return
+            t = time.perf_counter()
             self.batch.step(ids=self.live, stage=VEL)
+            self.physics_s += time.perf_counter() - t
 
 
 #: Steps between two progress reports (and the points where Ctrl-C takes effect).
@@ -243,4 +247,5 @@ def run_batch(
         setpoint=setpoint,
         period_s=dt,
         duration_s=duration_s,
+        physics_share=sum(g.physics_s for g in groups) / (len(groups) * wall) if wall > 0 else 0.0,
     )
