@@ -70,6 +70,7 @@ def test_log_and_plot(tmp_path, capsys):
         (["--altitude", "0.21"], "--altitude 0.21: must be above 0.256 m"),
         (["--altitude", "0"], "--altitude 0: must be above 0.256 m"),
         (["--altitude", "-1"], "--altitude -1: must be above 0.256 m"),
+        (["--altitude", "1e300"], "--altitude 1e+300: must be at most 10000 m"),
         (["--at", "nan", "--fail", "1"], "--at nan: the kill must lie within the flight"),
         (["--motor-tau", "-0.01"], "--motor-tau -0.01: must be a finite number >= 0"),
         (["--rotor-inertia", "inf"], "--rotor-inertia inf: must be a finite number >= 0"),

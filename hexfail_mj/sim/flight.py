@@ -50,6 +50,9 @@ __all__ = ["FlightConfig", "FlightRecord", "fly", "FlightConfigError", "END_REAS
 
 END_REASONS = ("duration", "ground_contact", "attitude_lost", "diverged")
 
+#: The highest hover setpoint accepted [m]: above any multirotor's service ceiling, far from float trouble.
+MAX_ALTITUDE_M = 10_000.0
+
 #: MuJoCo's warnings that mean the simulation blew up (it then resets the data and goes on).
 DIVERGENCE_WARNINGS = tuple(
     int(w)
@@ -240,6 +243,12 @@ class FlightConfig:
                 self.altitude_m,
                 f"must be above {lowest:.3f} m: below that, the start state (x0 about the setpoint) has a landing "
                 "leg in the floor",
+            )
+        if self.altitude_m > MAX_ALTITUDE_M:
+            raise FlightConfigError(
+                "altitude_m",
+                self.altitude_m,
+                f"must be at most {MAX_ALTITUDE_M:g} m (higher than any multirotor flies)",
             )
         limit = self.max_record_bytes if self.max_record_bytes is not None else _default_memory_limit()
         if self.record_bytes() > limit:
