@@ -243,12 +243,19 @@ def test_outside_distance_agrees_with_bounded_least_squares():
 
 
 def test_outside_facet_margin_is_only_a_bound():
-    """PNPNPN with motors 1, 2 failed, Du et al.'s vehicle: the facet formula gives -0.468, the
-    distance is 0.647 (the nearest point is on a lower-dimensional face)."""
+    """PNPNPN with motors 1, 2 failed, Du et al.'s vehicle: hover is outside the set, and Du et al.'s
+    facet formula (the nearest facet plane) understates the distance, because the nearest point lies
+    on a lower-dimensional face (here about -0.47 against -0.65). The index is minus the true distance,
+    checked against bounded least squares over the rotor box, an independent computation."""
+    from scipy.optimize import lsq_linear
+
     omega = attainable_wrench_set([1, 2], DU_HEXACOPTER)
     g = hover_wrench(DU_HEXACOPTER)
-    assert omega.facet_margin(g) == pytest.approx(-0.468, abs=1e-3)
-    assert acai([1, 2], DU_HEXACOPTER) == pytest.approx(-0.647, abs=1e-3)
+    rho = acai([1, 2], DU_HEXACOPTER)
+    B = np.asarray(omega.generators)
+    dist = np.linalg.norm(B @ lsq_linear(B, g, bounds=(0.0, 1.0), tol=1e-12).x - g)
+    assert rho == pytest.approx(-dist, rel=1e-6)
+    assert rho < omega.facet_margin(g) < 0.0
 
 
 def test_sign_convention_along_the_nearest_normal():
