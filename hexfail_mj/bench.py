@@ -126,9 +126,24 @@ def compile_and_startup() -> dict:
     return {"compile_s": cold - warm, "startup_s": warm}
 
 
-def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
+def _bare_batch_rate(model, body: int, n: int, steps: int, duration_s: float, applied: float) -> float:
+    """sim-s per wall-s of Batch.step alone (persistent, stage VEL) from the hover keyframe, with a
+    constant wrench ``applied`` on the body (0: none, the engine's ceiling)."""
     import mujoco
     from mujoco.batch import Batch
+
+    batch = Batch(model, n, nthread=0, persistent=True)
+    batch.reset(keyframe=[model.key("hover").id] * n)
+    batch.bind("xfrc_applied")[:, body, :] = applied
+    vel = mujoco.mjtStage.mjSTAGE_VEL.value
+    t = time.perf_counter()
+    for _ in range(steps):
+        batch.step(stage=vel)
+    return n * duration_s / (time.perf_counter() - t)
+
+
+def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
+    import mujoco
 
     from .campaign import CampaignConfig, draw_scenarios, run_batch
     from .sim.model import load_model
@@ -139,22 +154,20 @@ def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
         scen = draw_scenarios(cfg)
         run_batch(scen[:2], duration_s=0.01)  # warm: compiled code loaded
         steps = int(round(duration_s / 0.001))
-        rates, ceilings, ratios, shares = [], [], [], []
+        rates, ceilings, ratios, shares, forced, forced_ratios = [], [], [], [], [], []
+        model = load_model()
+        model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+        body = model.body("hexacopter").id
         for _ in range(repeats):
-            model = load_model()
-            model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-            batch = Batch(model, n, nthread=0, persistent=True)
-            batch.reset(keyframe=[model.key("hover").id] * n)
-            vel = mujoco.mjtStage.mjSTAGE_VEL.value
-            t = time.perf_counter()
-            for _ in range(steps):
-                batch.step(stage=vel)
-            ceiling = n * duration_s / (time.perf_counter() - t)
+            ceiling = _bare_batch_rate(model, body, n, steps, duration_s, 0.0)
+            with_forces = _bare_batch_rate(model, body, n, steps, duration_s, 1e-4)  # drag, torques: every flight
             res = run_batch(scen, duration_s=duration_s, detect_delay_s=cfg.detect_delay_s)
             rate = n * duration_s / res.wall_s
             rates.append(rate)
             ceilings.append(ceiling)
             ratios.append(rate / ceiling)
+            forced.append(with_forces)
+            forced_ratios.append(rate / with_forces)
             shares.append(res.physics_share)
         out.append(
             {
@@ -163,6 +176,8 @@ def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
                 "ceiling_sim_s_per_wall_s": statistics.median(ceilings),
                 "ratio": statistics.median(ratios),
                 "physics_share": statistics.median(shares),
+                "ceiling_with_forces_sim_s_per_wall_s": statistics.median(forced),
+                "ratio_with_forces": statistics.median(forced_ratios),
             }
         )
     return out
@@ -252,7 +267,8 @@ def _main(argv) -> int:
         print(
             f"campaign    : N={c['n_sims']:>5}: {c['sim_s_per_wall_s']:.0f} sim-s/wall-s vs ceiling "
             f"{c['ceiling_sim_s_per_wall_s']:.0f} -> {100 * c['ratio']:.0f}% (target >= 90%); "
-            f"{100 * c['physics_share']:.0f}% of the time inside Batch.step"
+            f"{100 * c['physics_share']:.0f}% of the time inside Batch.step; "
+            f"{100 * c['ratio_with_forces']:.0f}% of the ceiling with a wrench applied"
         )
     print(
         f"video       : {v['total_s']:.2f} s = physics {v['physics_s']:.2f} + render {v['render_s']:.2f} "

@@ -13,9 +13,14 @@ def test_bench_quick_json_shape(capsys):
     keys |= {"c_step_us", "closed_loop_vs_c", "compile_s", "startup_s"}
     assert keys <= set(out)
     assert [c["n_sims"] for c in out["campaign"]] == [32, 64]
-    assert {"n_sims", "sim_s_per_wall_s", "ceiling_sim_s_per_wall_s", "ratio", "physics_share"} <= set(
-        out["campaign"][0]
-    )
+    assert {
+        "n_sims",
+        "sim_s_per_wall_s",
+        "ceiling_sim_s_per_wall_s",
+        "ratio",
+        "physics_share",
+        "ratio_with_forces",
+    } <= set(out["campaign"][0])
     assert {"physics_s", "render_s", "encode_s", "total_s"} <= set(out["video"])
     assert out["video"]["frames"] == 301 and all(v > 0 for v in out["video"].values())
 
