@@ -305,3 +305,14 @@ def test_a_drifting_heading_is_not_recovered():
     assert verdict_of(held, "duration") == "recovered"
     assert verdict_of(drifting, "duration") == "yaw_sacrificed"
     assert verdict_of(dict(held, tail_heading_error_rad=math.radians(4.0)), "duration") == "yaw_sacrificed"
+
+
+def test_a_given_gain_is_checked_too(p):
+    """fly(cfg, K) refuses a gain whose sampled loop diverges at the control rate (here -K destabilises
+    every mode the LQR damps); validate() can only check the default LQR."""
+    from hexfail_mj.analysis.lqr import design_lqr
+
+    K = design_lqr(p=p).K
+    with pytest.raises(FlightConfigError, match="the sampled loop of this gain is unstable at 1000 Hz"):
+        fly(FlightConfig(duration_s=0.5), K=-K)
+    assert verdict(fly(FlightConfig(duration_s=3.0), K=K)) == "recovered"

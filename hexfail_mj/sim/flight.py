@@ -346,7 +346,8 @@ class FlightRecord:
 
     @property
     def kill_s(self) -> float:
-        return self.config.at_s
+        """The kill time as flown [s]: ``at_s`` on the physics step grid."""
+        return round(self.config.at_s / self.config.timestep_s) * self.config.timestep_s
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The time series as a dict of arrays (for .npz / .csv logs)."""
@@ -411,7 +412,17 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     cfg.validate()
     p, layout = cfg.params, cfg.layout
     n = layout.n_rotors
-    K = design_lqr(p=p).K if K is None else K
+    if K is None:
+        K = design_lqr(p=p).K
+    elif not cfg.allow_unstable:  # validate() checked the default gain; check the one given
+        rate = 1.0 / (cfg.steps_per_control * cfg.timestep_s)
+        rho = sampled_spectral_radius(np.asarray(K, dtype=float), p, rate)
+        if rho >= 1.0:
+            raise FlightConfigError(
+                "K",
+                "(given)",
+                f"the sampled loop of this gain is unstable at {rate:.4g} Hz (spectral radius {rho:.3f})",
+            )
     model = model if model is not None else load_model(p, layout)
     model.opt.timestep = cfg.timestep_s
     model.opt.integrator = INTEGRATORS[cfg.integrator]
