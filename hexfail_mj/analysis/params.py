@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-__all__ = ["HexParams", "PAPER"]
+__all__ = ["HexParams", "PAPER", "PAPER_X0"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,3 +127,8 @@ class HexParams:
 
 #: The parameters of Table 1 with this project's documented defaults.
 PAPER = HexParams()
+
+
+#: Initial offset of Section 5.1 about the hover, in the paper's state: position (0, 0, 0.1) m,
+#: attitude (0.05, -0.05, 0.1) rad, velocity (0.01, -0.01, 0.1) m/s, rates 0.
+PAPER_X0 = (0.0, 0.0, 0.1, 0.05, -0.05, 0.1, 0.01, -0.01, 0.1, 0.0, 0.0, 0.0)

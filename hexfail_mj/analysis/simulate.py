@@ -29,13 +29,14 @@ from .controller import Controller
 from .dynamics import eom
 from .layout import PNPNPN, RotorLayout
 from .linear_model import input_matrix, state_matrix
+from .params import PAPER_X0 as _PAPER_X0
 from .params import HexParams
 
 __all__ = ["PAPER_X0", "EOMRecord", "simulate_linear", "simulate_nonlinear"]
 
 #: Initial offset of Section 5.1: position (0, 0, 0.1) m, attitude
 #: (0.05, -0.05, 0.1) rad, velocity (0.01, -0.01, 0.1) m/s, rates 0.
-PAPER_X0 = np.array([0, 0, 0.1, 0.05, -0.05, 0.1, 0.01, -0.01, 0.1, 0, 0, 0], dtype=float)
+PAPER_X0 = np.array(_PAPER_X0)  # Section 5.1, as an array (analysis.params.PAPER_X0)
 
 
 @dataclasses.dataclass(frozen=True)

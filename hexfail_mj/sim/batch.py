@@ -32,7 +32,7 @@ from ..core.paper_controller import paper_tables
 from ..core.plant import plant_constants
 from ..core.reduce import new_accumulators, reduction_windows, reference_time
 from ..core.step import new_runs
-from .flight import DIVERGENCE_WARNINGS, END_REASONS, contact_sensors, failure_events
+from .flight import DIVERGENCE_WARNINGS, END_REASONS, contact_sensors, failure_events, hover_setpoint
 from .frames import mujoco_state
 from .model import load_model, rotor_ids
 
@@ -181,7 +181,7 @@ def run_batch(
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     dt = model.opt.timestep
     n_steps = int(round(duration_s / dt))
-    setpoint = np.array([0.0, 0.0, -altitude_m, 0.0])
+    setpoint = hover_setpoint(altitude_m)
     configs = [make_controller((), p, K=K, setpoint=setpoint)]
     config_of = {}
     for s in scenarios:

@@ -35,7 +35,7 @@ from ..analysis.controller import Controller, make_controller
 from ..analysis.layout import PNPNPN, RotorLayout
 from ..analysis.lqr import design_lqr
 from ..analysis.motors import motor_numbers, rotor_indices
-from ..analysis.params import HexParams
+from ..analysis.params import PAPER_X0, HexParams
 from ..analysis.sampling import sampled_spectral_radius, slowest_stable_rate
 from ..core.jit import announce_compile
 from ..core.loops import Measure, Record, fly_loop
@@ -134,7 +134,7 @@ class FlightConfig:
     detect_delay_s: float = 0.0
     control_rate_hz: float = 1000.0
     altitude_m: float = 2.0
-    x0: tuple[float, ...] = (0.0, 0.0, 0.1, 0.05, -0.05, 0.1, 0.01, -0.01, 0.1, 0.0, 0.0, 0.0)
+    x0: tuple[float, ...] = PAPER_X0
     params: HexParams = dataclasses.field(default_factory=HexParams)
     layout: RotorLayout = PNPNPN
     yaw_policy: str = "release"
@@ -361,14 +361,14 @@ class FlightRecord:
         }
 
 
-def hover_setpoint(cfg: FlightConfig) -> np.ndarray:
-    """The hover the flight holds: (x, y, z) NED [m] and heading psi [rad]."""
-    return np.array([0.0, 0.0, -cfg.altitude_m, 0.0])
+def hover_setpoint(altitude_m: float) -> np.ndarray:
+    """The hover a flight holds at ``altitude_m``: (x, y, z) NED [m] and heading psi [rad]."""
+    return np.array([0.0, 0.0, -altitude_m, 0.0])
 
 
 def _controllers(cfg: FlightConfig, K: np.ndarray) -> tuple[Controller, Controller]:
     """The flight's healthy and failure controllers (the healthy one twice without a failure)."""
-    p, layout, setpoint = cfg.params, cfg.layout, hover_setpoint(cfg)
+    p, layout, setpoint = cfg.params, cfg.layout, hover_setpoint(cfg.altitude_m)
     healthy = make_controller((), p, layout, K, setpoint, cfg.yaw_policy, cfg.position_frame)
     if not cfg.failed:
         return healthy, healthy
@@ -428,7 +428,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     model.opt.integrator = INTEGRATORS[cfg.integrator]
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "hover"))
-    setpoint = hover_setpoint(cfg)
+    setpoint = hover_setpoint(cfg.altitude_m)
     x_start = np.asarray(cfg.x0, dtype=float).copy()
     x_start[2] += setpoint[2]
     data.qpos[:7], data.qvel[:6] = mujoco_state(x_start)
