@@ -1,7 +1,7 @@
-"""``python -m hexfail_mj.campaign``: Monte Carlo failure campaigns on ``mujoco.batch.Batch``.
+"""``python -m hexfail_mj.campaign``: Monte Carlo failure campaigns in MuJoCo's batch.
 
-The runs fly on ``mujoco.batch.Batch`` (one Batch per thread), each run's
-control step by the same compiled core as a single ``fly``
+The runs fly in MuJoCo's batch (one simulation per run, on the batch's threads), each run
+flown by the same compiled loop as a single ``fly``
 (:mod:`hexfail_mj.sim.batch`). Each run draws an initial offset around
 Section 5.1's, a kill time, a body torque, and optionally a plant mass and
 inertia spread (the controller keeps the nominal model, as a real one
@@ -759,7 +759,7 @@ def run_campaign(
         raises ShardStoreError if they belong to another campaign; ``fresh`` discards them).
     shard_size : runs per shard (None: the stored size, else ~500 simulated seconds).
     workers, scheduler : fly the shards on a local Dask cluster of ``workers`` processes, or on the
-        cluster at ``scheduler`` (``tcp://HOST:PORT``); neither: in this process, one Batch per thread.
+        cluster at ``scheduler`` (``tcp://HOST:PORT``); neither: in this process, on MuJoCo's batch threads.
         A script that starts a LocalCluster must do so under ``if __name__ == "__main__":`` (its
         worker processes import the script again).
 

@@ -1,4 +1,4 @@
-"""Monte Carlo campaigns on mujoco.batch.Batch against single flights and the analysis."""
+"""Monte Carlo campaigns in MuJoCo's batch against single flights and the analysis."""
 
 import json
 
@@ -177,7 +177,7 @@ def test_scenarios_spread():
 
 
 def test_results_do_not_depend_on_the_thread_count():
-    """One Batch per thread: the same scenarios flown on 1 and 2 threads give bit-identical metrics."""
+    """MuJoCo's batch on 1 and 2 threads: the same scenarios give bit-identical metrics."""
     scen = draw_scenarios(CampaignConfig(sets=((1, 3, 5), (1, 2), ()), runs=3, seed=4, duration_s=3.0))
     one, two = run_batch(scen, 3.0, threads=1), run_batch(scen, 3.0, threads=2)
     assert one.metrics == two.metrics and one.reasons == two.reasons

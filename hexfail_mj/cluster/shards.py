@@ -132,11 +132,11 @@ def code_digest() -> str:
 def process_info() -> dict:
     """Who flew a shard: ``host:pid``, and how many times this process compiled the campaign's kernel
     instead of loading it from numba's cache (0 when the cache was warm)."""
-    from ..core.loops import batch_control
+    from ..core.batch_span import batch_span
 
     return {
         "worker": f"{socket.gethostname()}:{os.getpid()}",
-        "compiled": int(sum(batch_control.stats.cache_misses.values())),
+        "compiled": int(sum(batch_span.stats.cache_misses.values())),
         "code": code_digest(),
     }
 
@@ -317,7 +317,7 @@ class ShardStore:
 
 class InProcess:
     """Fly the shards one after the other in this process, each on ``fly(scenarios, progress)``
-    (:func:`hexfail_mj.campaign.fly_shard`, one Batch per thread)."""
+    (:func:`hexfail_mj.campaign.fly_shard`: MuJoCo's batch, on its threads)."""
 
     name = "in-process"
 

@@ -2,8 +2,8 @@
 
 Everything that happens per step of a flight lives here once, compiled with
 numba (``nopython``, cached on disk), and serves the single MuJoCo flight
-(:func:`hexfail_mj.sim.flight.fly`), every run of a ``mujoco.batch.Batch``
-campaign (:mod:`hexfail_mj.sim.batch`) and the closed loop on the paper's
+(:func:`hexfail_mj.sim.flight.fly`), every run of a campaign in MuJoCo's
+batch (:mod:`hexfail_mj.sim.batch`) and the closed loop on the paper's
 EOM (:func:`hexfail_mj.analysis.simulate.simulate_nonlinear`):
 
 * :mod:`.state`: MuJoCo's free-joint state to the paper's state (NED/FRD);
@@ -16,8 +16,10 @@ EOM (:func:`hexfail_mj.analysis.simulate.simulate_nonlinear`):
   a body disturbance torque);
 * :mod:`.step`: one control step of one run: failure events, controller,
   plant terms;
-* :mod:`.loops`: the single flight, whole, around libmujoco's ``mj_step``;
-  the campaign step over all runs of a Batch;
+* :mod:`.loops`: the one loop around libmujoco's ``mj_step``, for a whole
+  flight, a span of one, or a campaign's run; :mod:`.batch_span`: that loop
+  as the function MuJoCo's batch calls for each run (:mod:`.packing`: its
+  arguments as one block of words);
 * :mod:`.reduce`: the flight metrics as running reductions.
 
 numba is a dependency for this package alone: the per-step work is a few

@@ -16,7 +16,8 @@ the arithmetic of a control step (0.8 us against 0.15 us). For the same reason
 the kernels that take the whole :class:`~hexfail_mj.core.step.Runs` on the hot
 path are inlined (``kernel(inline=True)``): an out-of-line call passes every
 field of its ~60 arrays as arguments, which cost a campaign's step 0.4 us per
-run (batch_control 0.59 us per run and step against 0.17 us inlined).
+run (0.59 us per run and step against 0.17 us inlined, when a campaign's step
+was one compiled call over all runs).
 """
 
 from __future__ import annotations
@@ -86,7 +87,7 @@ def announce_compile(*dispatchers) -> None:
     if _announced or all(d.signatures or _cached_on_disk(d) for d in dispatchers):
         return
     _announced = True
-    sys.stderr.write("hexfail_mj: compiling the flight core once (5-15 s); later runs load it from the cache\n")
+    sys.stderr.write("hexfail_mj: compiling the flight core once (20-40 s); later runs load it from the cache\n")
     sys.stderr.flush()
 
 

@@ -8,14 +8,17 @@ are passed as their addresses (``model._address``, ``data._address``).
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import glob
 import os
+import threading
 
 import llvmlite.binding as llvm
 import mujoco
 from numba import types
 
-__all__ = ["mj_step", "mj_step1", "mj_step2", "mj_forward", "library_path"]
+__all__ = ["mj_step", "mj_step1", "mj_step2", "mj_forward", "library_path", "timers_off"]
 
 
 def library_path() -> str:
@@ -34,3 +37,32 @@ mj_step = types.ExternalFunction("mj_step", _signature)
 mj_step1 = types.ExternalFunction("mj_step1", _signature)
 mj_step2 = types.ExternalFunction("mj_step2", _signature)
 mj_forward = types.ExternalFunction("mj_forward", _signature)
+
+
+_timer_cell = ctypes.c_void_p.in_dll(ctypes.CDLL(library_path()), "mjcb_time")
+_timer_lock = threading.Lock()
+_timer_users = [0, None]  # loops running with the timers off, and the callback they replaced
+
+
+@contextlib.contextmanager
+def timers_off():
+    """MuJoCo's profiling timers off while the loops inside run (and back on after).
+
+    The Python bindings install ``mjcb_time``, which MuJoCo calls at the start
+    and end of every stage of every step to fill ``mjData.timer``; measured
+    here it is a quarter of a step of this model (``clock_gettime`` and the
+    callback). The flights never read ``mjData.timer``. ``mjcb_time`` is
+    process-global: nested and concurrent loops share one switch.
+    """
+    with _timer_lock:
+        if _timer_users[0] == 0:
+            _timer_users[1] = _timer_cell.value
+            _timer_cell.value = None
+        _timer_users[0] += 1
+    try:
+        yield
+    finally:
+        with _timer_lock:
+            _timer_users[0] -= 1
+            if _timer_users[0] == 0:
+                _timer_cell.value = _timer_users[1]

@@ -1,12 +1,13 @@
-"""The simulation loops around the control step: one flight, and one step of a Batch.
+"""The simulation loop around the control step, for one flight and for each run of a campaign.
 
-:func:`fly_loop` runs a whole flight inside compiled code, calling
-libmujoco's ``mj_step`` (or ``mj_step2``/``mj_step1``, so that the
+:func:`run_span` flies run i for a span of steps inside compiled code,
+calling libmujoco's ``mj_step`` (or ``mj_step2``/``mj_step1``, so that the
 kinematics and sensors read at the next control step describe the new
-state); :func:`batch_control` runs the control step of every live run of a
-``mujoco.batch.Batch`` between two ``Batch.step`` calls, without the GIL.
-Both fold every control sample from the reference time on into the run's
-metrics (:func:`~hexfail_mj.core.reduce.accumulate`).
+state), and folds every control sample from the reference time on into the
+run's metrics (:func:`~hexfail_mj.core.reduce.accumulate`). :func:`fly_loop`
+and :func:`fly_span` are a single flight's whole loop and pieces of it; a
+campaign runs :func:`~hexfail_mj.core.batch_span.batch_span` on every run of
+MuJoCo's batch, which is :func:`run_span` on the run's own ``mjData``.
 """
 
 from __future__ import annotations
@@ -23,9 +24,7 @@ from .state import paper_state, rotation
 from .step import apply_events, control_step, end_reason, plant_step
 from .touchdown import landing_end
 
-__all__ = [
-    "Measure", "Record", "fly_loop", "fly_span", "span_start", "batch_control", "batch_resume", "NEEDS_PLAN",
-]  # fmt: skip
+__all__ = ["Measure", "Record", "fly_loop", "fly_span", "run_span", "span_start", "NEEDS_PLAN"]
 
 #: fly_span's reason when it stops for Python to plan a configuration (see control_step).
 NEEDS_PLAN = -1
@@ -71,16 +70,18 @@ def measure(i, k, dt, runs, me, cos_tilt):
 
 
 @kernel
-def record(j, runs, qpos, qvel, rec):
-    """Row j of a single flight's record: MuJoCo's pose and velocity, and run 0's sample."""
+def record(j, i, runs, qpos, qvel, rec):
+    """Row j of a flight's record, if it has that row: MuJoCo's pose and velocity, and run i's sample."""
+    if j >= rec.q.shape[0]:  # a campaign's runs keep no record
+        return
     for a in range(7):
         rec.q[j, a] = qpos[a]
     for a in range(6):
         rec.v[j, a] = qvel[a]
     for a in range(rec.cmd.shape[1]):
-        rec.cmd[j, a] = runs.omega_cmd[0, a]
-        rec.omega[j, a] = runs.omega[0, a]
-    rec.sat[j] = runs.saturated[0]
+        rec.cmd[j, a] = runs.omega_cmd[i, a]
+        rec.omega[j, a] = runs.omega[i, a]
+    rec.sat[j] = runs.saturated[i]
 
 
 @kernel
@@ -95,44 +96,62 @@ def fly_loop(m, d, split, n_steps, tab, pl, runs, me, rec, qpos, qvel, ctrl, xfr
     (rows, NEEDS_PLAN, k): plan it, then continue with :func:`fly_span` from k.
     """
     mj_forward(m, d)
-    return fly_span(m, d, split, 0, n_steps + 1, n_steps, 0, tab, pl, runs, me, rec, qpos, qvel, ctrl, xfrc,
+    return run_span(0, m, d, split, 0, n_steps + 1, n_steps, 0, tab, pl, runs, me, rec, qpos, qvel, ctrl, xfrc,
                     ctrlrange, act, sensordata, contact_sensors)  # fmt: skip
 
 
 @kernel
 def fly_span(m, d, split, k0, k1, n_steps, j, tab, pl, runs, me, rec, qpos, qvel, ctrl, xfrc, ctrlrange, act,
              sensordata, contact_sensors):  # fmt: skip
-    """Steps k0 .. k1 - 1 of :func:`fly_loop`'s flight (its body), j rows recorded so far.
+    """Steps k0 .. k1 - 1 of :func:`fly_loop`'s flight, j rows recorded so far (:func:`run_span` of run 0).
 
     A flight flown in spans (one control period at a time, its command set
     from Python between them: a user's controller, the Gymnasium environment)
     is the same flight as one call. Returns (rows recorded, end reason, steps taken).
     """
+    return run_span(0, m, d, split, k0, k1, n_steps, j, tab, pl, runs, me, rec, qpos, qvel, ctrl, xfrc, ctrlrange,
+                    act, sensordata, contact_sensors)  # fmt: skip
+
+
+@kernel
+def run_span(i, m, d, split, k0, k1, n_steps, j, tab, pl, runs, me, rec, qpos, qvel, ctrl, xfrc, ctrlrange, act,
+             sensordata, contact_sensors):  # fmt: skip
+    """Steps k0 .. k1 - 1 of run i, whose MuJoCo data is ``d`` (qpos ... sensordata: views of its arrays).
+
+    Each step: the control step (events, controller; a run that needs a plan
+    returns (j, NEEDS_PLAN, k) before it), the sample's metrics and record row,
+    the plant terms, MuJoCo's step (``split``: ``mj_step2`` then ``mj_step1``,
+    so that the sensors read at the next step describe the new state; ``d``
+    must then hold the position and velocity stages of the current state), and
+    the end of the flight (ground contact, attitude lost: one last sample
+    there). Returns (rows recorded, end reason, steps taken); a run that flew
+    its last step n_steps returns (j, 0, n_steps).
+    """
     dt = pl.dt
     for k in range(k0, k1):
-        is_control = control_step(0, k, tab, pl, runs, qpos, qvel, ctrlrange, act)
-        if runs.plan_req[0]:
+        is_control = control_step(i, k, tab, pl, runs, qpos, qvel, ctrlrange, act)
+        if runs.plan_req[i]:
             return j, NEEDS_PLAN, k
         if is_control:
-            measure(0, k, dt, runs, me, runs.R[0, 2, 2])
+            measure(i, k, dt, runs, me, runs.R[i, 2, 2])
             if k % rec.every == 0:
-                record(j, runs, qpos, qvel, rec)
+                record(j, i, runs, qpos, qvel, rec)
                 j += 1
         if k == n_steps:
             return j, 0, n_steps
-        plant_step(0, pl, runs, qvel, ctrl, xfrc, act)
+        plant_step(i, pl, runs, qvel, ctrl, xfrc, act)
         if split:
             mj_step2(m, d)
             mj_step1(m, d)
         else:
             mj_step(m, d)
-        reason = landing_end(0, k + 1, end_reason(qpos, sensordata, contact_sensors), dt, tab.setpoint, runs, qpos,
+        reason = landing_end(i, k + 1, end_reason(qpos, sensordata, contact_sensors), dt, tab.setpoint, runs, qpos,
                              qvel)  # fmt: skip
         if reason != 0:  # one last sample, at the end
-            rotation(qpos, runs.R[0])
-            paper_state(qpos, qvel, runs.R[0], runs.x[0])
-            measure(0, k + 1, dt, runs, me, runs.R[0, 2, 2])
-            record(j, runs, qpos, qvel, rec)
+            rotation(qpos, runs.R[i])
+            paper_state(qpos, qvel, runs.R[i], runs.x[i])
+            measure(i, k + 1, dt, runs, me, runs.R[i, 2, 2])
+            record(j, i, runs, qpos, qvel, rec)
             return j + 1, reason, k + 1
     return j, 0, k1
 
@@ -147,56 +166,3 @@ def span_start(k, pl, runs, qpos, qvel, ctrlrange, act, hover):
     paper_state(qpos, qvel, runs.R[0], runs.x[0])
     setpoint_now(0, k, pl.dt, hover, runs)
     return runs.config[0]
-
-
-@kernel
-def batch_control(k, n_steps, tab, pl, runs, me, qpos, qvel, ctrl, xfrc, ctrlrange, act, sensordata,
-                  contact_sensors, done, reason):  # fmt: skip
-    """Step k of every live run of a Batch, before ``Batch.step``.
-
-    First the end of the previous step (ground contact, attitude lost: the
-    run is done and its final state measured), then the control step, the
-    metrics of the sample and the plant terms. Arrays are the Batch's bound
-    fields (rows are runs). Returns how many runs ended at this step, and how
-    many wait for a plan (``runs.plan_req``: Python plans them, then
-    :func:`batch_resume` finishes their step k).
-    """
-    ended = planned = 0
-    for i in range(runs.x.shape[0]):
-        if done[i]:
-            continue
-        if k > 0:
-            r = end_reason(qpos[i], sensordata[i], contact_sensors)
-            r = landing_end(i, k, r, pl.dt, tab.setpoint, runs, qpos[i], qvel[i])
-            if r != 0:
-                done[i] = True
-                reason[i] = r
-                ended += 1
-                rotation(qpos[i], runs.R[i])
-                paper_state(qpos[i], qvel[i], runs.R[i], runs.x[i])
-                measure(i, k, pl.dt, runs, me, runs.R[i, 2, 2])
-                continue
-        planned += _batch_run(i, k, n_steps, tab, pl, runs, me, qpos, qvel, ctrl, xfrc, ctrlrange, act, done)
-    return ended, planned
-
-
-@kernel(inline=True)
-def _batch_run(i, k, n_steps, tab, pl, runs, me, qpos, qvel, ctrl, xfrc, ctrlrange, act, done):
-    """Control step, sample and plant terms of Batch run i at step k; 1 if it stopped for a plan."""
-    is_control = control_step(i, k, tab, pl, runs, qpos[i], qvel[i], ctrlrange[i], act)
-    if runs.plan_req[i]:
-        return 1
-    if is_control:
-        measure(i, k, pl.dt, runs, me, runs.R[i, 2, 2])
-    if k == n_steps:
-        done[i] = True
-        return 0
-    plant_step(i, pl, runs, qvel[i], ctrl[i], xfrc[i], act)
-    return 0
-
-
-@kernel
-def batch_resume(k, n_steps, ids, tab, pl, runs, me, qpos, qvel, ctrl, xfrc, ctrlrange, act, done):
-    """Finish step k of the Batch runs ``ids`` once Python has planned them (their plan_req cleared)."""
-    for i in ids:
-        _batch_run(i, k, n_steps, tab, pl, runs, me, qpos, qvel, ctrl, xfrc, ctrlrange, act, done)

@@ -3,9 +3,8 @@ r"""The flight metrics as running reductions, compiled: one control sample at a 
 Every simulation folds its control samples from the *reference time* on (the
 kill time, which a healthy flight has too) into one row of accumulators with
 :func:`accumulate`: the single flight inside its loop
-(:func:`hexfail_mj.core.loops.fly_loop`, at the full control rate whatever
-rate it records at), every run of a campaign in
-:func:`hexfail_mj.core.loops.batch_control`. The metrics and the verdict
+(:func:`hexfail_mj.core.loops.run_span`, at the full control rate whatever
+rate it records at), whether a single flight or a run of a campaign. The metrics and the verdict
 (:mod:`hexfail_mj.results.metrics`) are read off that row, so a flight and a
 campaign run are judged by the same arithmetic.
 

@@ -1,11 +1,12 @@
-"""Many flights at once on ``mujoco.batch.Batch``, flown by the compiled core.
+"""Many flights at once in MuJoCo's batch, flown by the compiled core.
 
-Every run of a campaign steps in one Batch (MuJoCo's thread pool, the GIL
-released); between two ``Batch.step`` calls one compiled call
-(:func:`hexfail_mj.core.loops.batch_control`) does the control step of
-every live run (the same :func:`~hexfail_mj.core.step.control_step` as a
-single :func:`~hexfail_mj.sim.flight.fly`) and folds its sample into the
-run's metrics (:mod:`hexfail_mj.core.reduce`, as ``flight_metrics`` does).
+Every run of a campaign is a simulation of one persistent ``mjBatch``
+(:mod:`.mjbatch`). MuJoCo's threads fly each run a chunk of steps at a time
+with :func:`hexfail_mj.core.batch_span.batch_span`: the loop of a single
+:func:`~hexfail_mj.sim.flight.fly` (the same control step, plant terms and
+``mj_step``) in the run's own ``mjData``, folding each sample into the run's
+metrics (:mod:`hexfail_mj.core.reduce`, as ``flight_metrics`` does). Python
+runs only between chunks: progress, Ctrl-C, and the re-plans some runs ask for.
 Each run may have its own plant mass and inertia (the controller keeps the
 nominal model, as a real one would) and its own disturbance torque.
 """
@@ -13,13 +14,11 @@ nominal model, as a real one would) and its own disturbance torque.
 from __future__ import annotations
 
 import dataclasses
-import os
 import time
-from concurrent.futures import ThreadPoolExecutor, wait
 
 import mujoco
+import numba
 import numpy as np
-from mujoco.batch import Batch
 
 from ..analysis.controller import make_controller
 from ..analysis.failures import parse_detector
@@ -28,15 +27,18 @@ from ..analysis.lqr import design_lqr
 from ..analysis.motors import rotor_indices
 from ..analysis.params import HexParams
 from ..controllers import BUILTIN, controller_tables, is_builtin, switches
-from ..core.detector import CONSTANT_FIELDS, detector_constants, new_detector
-from ..core.jit import announce_compile, entry_point
-from ..core.loops import Measure, batch_control, batch_resume
+from ..core.batch_span import DATA_FIELDS, NOT_RUN, Chunk, batch_span, batch_span_address, pack_chunk
+from ..core.detector import detector_constants, new_detector
+from ..core.jit import CACHE_DIR, announce_compile
+from ..core.libmujoco import timers_off
+from ..core.loops import NEEDS_PLAN, Measure, Record
 from ..core.plant import plant_constants
 from ..core.reduce import new_accumulators, reduction_windows, reference_time
 from ..core.step import new_runs
 from .environment import Environment, configure_plant, configure_run
 from .flight import DIVERGENCE_WARNINGS, END_REASONS, contact_sensors, failure_events, hover_setpoint
 from .frames import mujoco_state
+from .mjbatch import CBatch, data_offsets
 from .model import free_joint_dofs, load_model, rotor_ids
 from .replan import Planner, core_events, failure_list
 
@@ -117,121 +119,103 @@ class BatchResult:
         return [metrics_from_accumulators(self.acc[i], self.setpoint, self.period_s) for i in range(len(self.reasons))]
 
 
-def _rows(nt, a: int, b: int, keep=()):
-    """Rows a:b of every per-run array of a NamedTuple (views: the kernel writes through); ``keep``
-    names the fields that are not per run."""
-    return type(nt)(**{f: (v if f in keep else v[a:b]) for f, v in zip(nt._fields, nt, strict=True)})
-
-
-class _Group:
-    """Runs ``a:b`` of a campaign in a Batch of their own, stepped by one thread at a time.
-
-    :meth:`advance` flies steps ``k0 .. k1 - 1``: the compiled control step of
-    every live run, then ``Batch.step`` (both without the GIL), stopping early
-    when every run has ended or ``stop()`` says so.
-    """
-
-    def __init__(self, model, scenarios, a: int, b: int, shared):
-        tab, pl, runs, me, n_steps, done, reason, setpoint, self.planner, models = shared
-        self.models = models[a:b]
-        self.tab, self.pl, self.n_steps = tab, pl, n_steps
-        self.runs, self.me = _rows(runs, a, b, keep=("det",)), _rows(me, a, b, keep=("setpoint",))
-        self.runs = self.runs._replace(det=_rows(runs.det, a, b, keep=CONSTANT_FIELDS))
-        self.failures = [s.failure_list for s in scenarios[a:b]]
-        self.detections: list[list] = [[] for _ in range(b - a)]
-        self.done, self.reason = done[a:b], reason[a:b]
-        group, n = scenarios[a:b], b - a
-        self.batch = batch = Batch(model, n, nthread=1, persistent=True)
-        body = model.body("hexacopter").id
-        # A dead motor's thrust is zero because the core commands it zero (the alive mask). Its
-        # ctrlrange, which a single flight also closes, stays shared here: an expanded model field
-        # is copied into every simulation before every step, which cost 15-35 % of the step.
-        self.ctrlrange = np.repeat(model.actuator_ctrlrange[None].copy(), n, axis=0)
-        if any(s.mass_scale != 1.0 or s.inertia_scale != (1.0, 1.0, 1.0) for s in group):
-            mass, inertia = batch.expand("body_mass"), batch.expand("body_inertia")
-            mass[:, body] *= np.array([s.mass_scale for s in group])
-            inertia[:, body] *= np.array([s.inertia_scale for s in group])
-            batch.set_const()
-        batch.reset(keyframe=np.full(n, model.key("hover").id), stage=mujoco.mjtStage.mjSTAGE_NONE.value)
-        self.qpos, self.qvel = batch.bind("qpos"), batch.bind("qvel")
-        for i, s in enumerate(group):
-            x = np.asarray(s.x0, dtype=float).copy()
-            x[2] += setpoint[2]
-            self.qpos[i, :7], self.qvel[i, :6] = mujoco_state(x)
-        batch.forward()
-        self.ctrl, self.sensordata = batch.bind("ctrl"), batch.bind("sensordata")
-        self.xfrc = batch.bind("qfrc_applied")[:, free_joint_dofs(model)]
-        self.act, self.legs = rotor_ids(model), contact_sensors(model)
-        self.live = None  # all runs
-        self.finished = n == 0
-        self.physics_s = 0.0  # wall time inside Batch.step
-        self.control = None  # batch_control's entry point, resolved once (about 1 ms: the types of Runs)
-
-    def advance(self, k0: int, k1: int, stop) -> None:
-        VEL = mujoco.mjtStage.mjSTAGE_VEL.value
-        args = (self.tab, self.pl, self.runs, self.me, self.qpos, self.qvel, self.ctrl, self.xfrc, self.ctrlrange,
-                self.act, self.sensordata, self.legs, self.done, self.reason)  # fmt: skip
-        if self.control is None:
-            self.control = entry_point(batch_control, k0, self.n_steps, *args)
-        control = self.control
-        for k in range(k0, k1):
-            if self.finished or stop():
-                return
-            ended, planned = control(k, self.n_steps, *args)
-            if planned:  # rare: a detection; plan those runs in Python, then finish their step
-                self._plan(k)
-                args = (self.tab,) + args[1:]
-            if k == self.n_steps:
-                self.finished = True
-                return
-            if ended:
-                self.live = np.flatnonzero(~self.done).astype(np.int32)  # Batch's id type: not converted per step
-                if self.live.size == 0:
-                    self.finished = True
-                    return
-            t = time.perf_counter()
-            self.batch.step(ids=self.live, stage=VEL)
-            self.physics_s += time.perf_counter() - t
-
-    def _plan(self, k: int) -> None:
-        ids = np.flatnonzero(self.runs.plan_req).astype(np.int64)
-        for i in ids:
-            self.tab, _, found = self.planner.plan(int(i), k, self.runs, self.tab, self.failures[i], *self.models[i])
-            self.detections[i].append(found)
-        batch_resume(k, self.n_steps, ids, self.tab, self.pl, self.runs, self.me, self.qpos, self.qvel, self.ctrl,
-                     self.xfrc, self.ctrlrange, self.act, self.done)  # fmt: skip
-
-
-#: Steps between two progress reports (and the points where Ctrl-C takes effect).
+#: Steps of each run per call of MuJoCo's batch (between two progress reports; where Ctrl-C takes effect).
 CHUNK_STEPS = 200
 
 
-def _fly_groups(groups, n_steps: int, progress) -> tuple[float, bool]:
-    """Step every group to the end, CHUNK_STEPS at a time on a thread each; between chunks report the
-    progress, and stop every group at the same chunk on Ctrl-C (or a KeyboardInterrupt from
-    ``progress``). Returns (wall time [s], interrupted)."""
-    stopped = []
-    interrupted = False
+class _Engine:
+    """Every run of a campaign in one persistent ``mjBatch`` (:class:`~.mjbatch.CBatch`).
+
+    Each call (:meth:`advance`) flies every live run up to the next chunk's end
+    on MuJoCo's threads, :func:`~hexfail_mj.core.batch_span.batch_span` in each
+    run's own ``mjData``: the compiled control step and MuJoCo's step without
+    Python in between. A run that stops for a plan is planned in Python after
+    the call and goes on from that step in the next one.
+    """
+
+    def __init__(self, model, scenarios, setpoint, threads: int, shared):
+        tab, pl, runs, me, n_steps, self.planner, self.models = shared
+        n = len(scenarios)
+        self.failures = [s.failure_list for s in scenarios]
+        self.detections: list[list] = [[] for _ in range(n)]
+        self.batch = batch = CBatch(model, n, threads)
+        body = model.body("hexacopter").id
+        if any(s.mass_scale != 1.0 or s.inertia_scale != (1.0, 1.0, 1.0) for s in scenarios):
+            mass, inertia = batch.expand("body_mass"), batch.expand("body_inertia").reshape(n, model.nbody, 3)
+            mass[:, body] *= np.array([s.mass_scale for s in scenarios])
+            inertia[:, body] *= np.array([s.inertia_scale for s in scenarios])
+            batch.set_const()
+        batch.reset(np.full(n, model.key("hover").id), mujoco.mjtStage.mjSTAGE_NONE.value)
+        for i, s in enumerate(scenarios):
+            x = np.asarray(s.x0, dtype=float).copy()
+            x[2] += setpoint[2]
+            batch.qpos[i, :7], batch.qvel[i, :6] = mujoco_state(x)
+        batch.forward(mujoco.mjtStage.mjSTAGE_ACC.value)
+        nu = model.nu
+        offsets = data_offsets(model, DATA_FIELDS)
+        self.chunk = Chunk(
+            check=0, k1=0, n_steps=n_steps, split=True,
+            offsets=np.array([offsets[f] for f in DATA_FIELDS], dtype=np.int64),
+            sizes=np.array([model.nq, model.nv, nu, model.nsensordata, free_joint_dofs(model).start], dtype=np.int64),
+            tab=tab, pl=pl, runs=runs, me=me, rec=_no_record(runs.omega.shape[1]),
+            # A dead motor's thrust is zero because the core commands it zero (the alive mask); the run's own
+            # ctrlrange rows record the kill as a single flight's model does.
+            ctrlrange=np.repeat(model.actuator_ctrlrange[None].copy(), n, axis=0),
+            act=rotor_ids(model), contact_sensors=contact_sensors(model),
+            k=np.zeros(n, dtype=np.int64), reason=np.zeros(n, dtype=np.int64), done=np.zeros(n, dtype=np.bool_),
+        )  # fmt: skip
+        self.type = numba.typeof(self.chunk)
+        self.func = None  # batch_span's address, resolved at the first chunk
+        self.engine_s = 0.0  # wall time inside MuJoCo's batch calls
+
+    def advance(self, k1: int) -> np.ndarray:
+        """Fly every live run up to step k1 (exclusive); plan the runs that stopped for one; returns the
+        ids of the runs flown."""
+        c = self.chunk = self.chunk._replace(k1=k1)
+        live = np.flatnonzero(~c.done).astype(np.int32)
+        if live.size == 0:
+            return live
+        if self.func is None:
+            self.func = batch_span_address(c)
+        words = pack_chunk(c, self.type)
+        c.reason[live] = NOT_RUN
+        t = time.perf_counter()
+        failed = self.batch.apply(self.func, live, words.ctypes.data)
+        self.engine_s += time.perf_counter() - t
+        if failed:  # MuJoCo raised an error in these runs (they keep their state): they end, diverged
+            c.done[failed] = True
+            c.reason[failed] = END_REASONS.index("diverged")
+        if np.all(c.reason[live] == NOT_RUN):
+            raise RuntimeError(f"the compiled batch_span in {CACHE_DIR} was made for other types; delete that folder")
+        for i in live[c.reason[live] == NEEDS_PLAN]:
+            tab, _, found = self.planner.plan(int(i), int(c.k[i]), c.runs, c.tab, self.failures[i], *self.models[i])
+            self.chunk = c = c._replace(tab=tab)
+            self.detections[i].append(found)
+        return live
+
+
+def _no_record(n: int) -> Record:
+    """A record without rows: a campaign's runs keep only their metrics."""
+    rows = (np.zeros((0, 7)), np.zeros((0, 6)), np.zeros((0, n)), np.zeros((0, n)), np.zeros(0, dtype=np.bool_))
+    return Record(1, *rows)
+
+
+def _fly(engine: _Engine, n_steps: int, progress) -> tuple[float, bool]:
+    """Fly every run to its end, CHUNK_STEPS at a time; between chunks report the progress, and stop
+    at the chunk's end on Ctrl-C (or a KeyboardInterrupt from ``progress``). Returns (wall time [s],
+    interrupted)."""
     t0 = time.perf_counter()
-    n_groups = len(groups)
-    with ThreadPoolExecutor(max_workers=n_groups) as pool:
-        for k0 in range(0, n_steps + 1, CHUNK_STEPS):
-            futures = [
-                pool.submit(g.advance, k0, min(k0 + CHUNK_STEPS, n_steps + 1), lambda: bool(stopped)) for g in groups
-            ]
-            try:
-                for f in futures:
-                    f.result()
-                if progress is not None:
-                    progress(min(1.0, (k0 + CHUNK_STEPS) / max(1, n_steps)))
-            except KeyboardInterrupt:  # Ctrl-C, or the progress callback: stop every group, keep what flew
-                stopped.append(True)
-                interrupted = True
-                wait(futures)
+    k1 = 0
+    try:
+        while True:
+            k1 = min(k1 + CHUNK_STEPS, n_steps + 1)
+            if engine.advance(k1).size == 0:
                 break
-            if all(g.finished for g in groups):
-                break
-    return time.perf_counter() - t0, interrupted
+            if progress is not None:
+                progress(min(1.0, k1 / max(1, n_steps)))
+    except KeyboardInterrupt:  # Ctrl-C, or the progress callback: keep what flew
+        return time.perf_counter() - t0, True
+    return time.perf_counter() - t0, False
 
 
 def run_batch(
@@ -247,13 +231,12 @@ def run_batch(
     px4_airmode=0,
     conditions: Conditions | None = None,
 ) -> BatchResult:
-    """Fly all scenarios with the compiled core on ``mujoco.batch.Batch``, ``threads`` threads (0: all cores).
+    """Fly all scenarios with the compiled core in MuJoCo's batch, on ``threads`` threads (0: all cores).
 
-    The runs are split into one group per thread, each a Batch of its own
-    stepped by its own thread: the compiled control step and ``Batch.step``
-    both release the GIL, so each core alternates controller and physics
-    without waiting for the others at every step. A run's result does not
-    depend on the group or thread that flies it.
+    Every run is a simulation of one persistent batch; MuJoCo's threads fly
+    the runs CHUNK_STEPS steps at a time, each run in compiled code that
+    alternates the control step and ``mj_step`` without returning to Python.
+    A run's result does not depend on the thread that flies it.
 
     The controller is the paper's (healthy LQR gain, re-trim and allocation
     per failure set, heading-frame position error), or another built-in one
@@ -272,6 +255,8 @@ def run_batch(
     """
     p = p or HexParams()
     N = len(scenarios)
+    if N == 0:
+        raise ValueError("run_batch: no scenarios to fly")
     K = design_lqr(p=p).K
     model = load_model(p)
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
@@ -327,30 +312,27 @@ def run_batch(
         acc=new_accumulators(N),
         setpoint=setpoint,
     )
-    done = np.zeros(N, dtype=np.bool_)
-    reason = np.zeros(N, dtype=np.int64)
-    shared = (tab, pl, runs, me, n_steps, done, reason, setpoint, planner, models)
-    n_groups = max(1, min(N, threads or os.cpu_count() or 1))
-    bounds = np.linspace(0, N, n_groups + 1).round().astype(int)
-    groups = [_Group(model, scenarios, int(a), int(b), shared) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
-    announce_compile(batch_control)
-    wall, interrupted = _fly_groups(groups, n_steps, progress)
-    for g, (a, b) in zip(groups, zip(bounds[:-1], bounds[1:], strict=True), strict=True):
-        blown = g.batch.warning[:, list(DIVERGENCE_WARNINGS), 1].any(axis=1)  # MuJoCo reset these mid-flight
-        reason[int(a) : int(b)][blown] = END_REASONS.index("diverged")
+    shared = (tab, pl, runs, me, n_steps, planner, models)
+    engine = _Engine(model, scenarios, setpoint, threads, shared)
+    announce_compile(batch_span)
+    with timers_off():
+        wall, interrupted = _fly(engine, n_steps, progress)
+    c = engine.chunk
+    reason = c.reason.copy()
+    reason[~c.done | (reason < 0)] = 0  # still flying (interrupted), or waiting for a plan
+    blown = engine.batch.warning[:, list(DIVERGENCE_WARNINGS), 1].any(axis=1)  # MuJoCo reset these mid-flight
+    reason[blown] = END_REASONS.index("diverged")
     return BatchResult(
         acc=me.acc,
         reasons=[END_REASONS[r] for r in reason],
         wall_s=wall,
-        done=done,
+        done=c.done.copy(),
         interrupted=interrupted,
         setpoint=setpoint,
         period_s=dt,
         duration_s=duration_s,
-        physics_share=sum(g.physics_s for g in groups) / (len(groups) * wall) if wall > 0 else 0.0,
-        detections=[d for g in groups for d in g.detections]
-        if not simple
-        else _known_switches(scenarios, kill, delays, n_steps, dt, me.acc),
+        physics_share=engine.engine_s / wall if wall > 0 else 0.0,
+        detections=engine.detections if not simple else _known_switches(scenarios, kill, delays, n_steps, dt, me.acc),
         touchdown=runs.td,
     )
 

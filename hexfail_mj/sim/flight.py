@@ -45,6 +45,7 @@ from ..analysis.sampling import sampled_spectral_radius, slowest_stable_rate
 from ..controllers import AIRMODES, BUILTIN, controller_tables, is_builtin, load_controller, switches
 from ..core.detector import detector_constants, new_detector
 from ..core.jit import announce_compile
+from ..core.libmujoco import timers_off
 from ..core.loops import NEEDS_PLAN, Measure, Record, fly_loop, fly_span
 from ..core.plant import plant_constants
 from ..core.reduce import new_accumulators, reduction_windows, reference_time
@@ -612,10 +613,11 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     if is_builtin(cfg.controller):
         announce_compile(fly_loop)
         head = (fs.model._address, fs.data._address, fs.split)
-        j, reason, steps = fly_loop(*head, fs.n_steps, *fs.tail)
-        while reason == NEEDS_PLAN:  # a detection: plan, then resume at the same step
-            fs.replan(steps)
-            j, reason, steps = fly_span(*head, steps, fs.n_steps + 1, fs.n_steps, j, *fs.tail)
+        with timers_off():
+            j, reason, steps = fly_loop(*head, fs.n_steps, *fs.tail)
+            while reason == NEEDS_PLAN:  # a detection: plan, then resume at the same step
+                fs.replan(steps)
+                j, reason, steps = fly_span(*head, steps, fs.n_steps + 1, fs.n_steps, j, *fs.tail)
     else:
         from .external import fly_external
 

@@ -1,4 +1,4 @@
-"""Failures as core events, and the re-plan a detection asks for (shared by fly and the Batch).
+"""Failures as core events, and the re-plan a detection asks for (shared by fly and the campaign).
 
 The compiled loops stop when a run needs a new plan (``runs.plan_req``: an
 oracle's detection event, or the residual detector's finding); :class:`Planner`

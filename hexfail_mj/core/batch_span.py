@@ -1,0 +1,119 @@
+"""A campaign's run in MuJoCo's batch: :func:`~hexfail_mj.core.loops.run_span` called from C by ``mjb_apply``.
+
+MuJoCo's batch calls ``batch_span(m, d, sim, arg)`` for every live run on its
+own threads (:mod:`hexfail_mj.sim.mjbatch`); ``arg`` is a :class:`Chunk`
+packed into words (:mod:`.packing`). Each call flies run ``sim`` from its
+next step ``k[sim]`` to the chunk's end ``k1`` in the run's own ``mjData``:
+the same loop, control step and plant terms as a single flight, without
+Python or a synchronisation between steps. A run that ends, or stops for a
+plan (``NEEDS_PLAN``), returns earlier; ``k``, ``reason`` and ``done`` tell
+the caller where each run is.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numba import types
+from numba.extending import intrinsic
+
+from .jit import kernel
+from .libmujoco import mj_step1
+from .loops import run_span
+from .packing import f64_view, fingerprint, load_word, pack, unpacker
+
+__all__ = ["Chunk", "NOT_RUN", "DATA_FIELDS", "batch_span_address", "pack_chunk"]
+
+#: ``reason`` of a run the last call did not fly (set by the caller before each call).
+NOT_RUN = -2
+#: The mjData arrays a run reads and writes, in the order of ``Chunk.offsets``.
+DATA_FIELDS = ("qpos", "qvel", "ctrl", "qfrc_applied", "sensordata")
+
+
+class Chunk(NamedTuple):
+    """One ``mjb_apply`` call's argument (rows of the arrays are runs).
+
+    check: :func:`~.packing.fingerprint` of this tuple's type; k1: the step
+    the chunk ends before; n_steps: the flight's last step; split: step with
+    mj_step2/mj_step1; offsets (5,): byte offsets in mjData of the pointers
+    to DATA_FIELDS; sizes (5,): nq, nv, nu, nsensordata and the free joint's
+    first dof; tab ... rec, act, contact_sensors: :func:`run_span`'s
+    arguments; ctrlrange (N, nu, 2): each run's actuator ranges (a killed
+    motor's closed); k (N,): each run's next step; reason (N,): how its last
+    call ended (0, an end reason, NEEDS_PLAN or NOT_RUN); done (N,).
+    """
+
+    check: int
+    k1: int
+    n_steps: int
+    split: bool
+    offsets: np.ndarray
+    sizes: np.ndarray
+    tab: tuple
+    pl: tuple
+    runs: tuple
+    me: tuple
+    rec: tuple
+    ctrlrange: np.ndarray
+    act: np.ndarray
+    contact_sensors: np.ndarray
+    k: np.ndarray
+    reason: np.ndarray
+    done: np.ndarray
+
+
+_chunk_type: list = [None]  # the numba type batch_span is compiled for (set before it is)
+_unpack = unpacker(lambda: _chunk_type[0])
+
+
+@intrinsic
+def _compiled_check(typingctx):
+    """The fingerprint of the Chunk type this code is compiled for (a constant)."""
+
+    def codegen(context, builder, sig, args):
+        return context.get_constant(types.int64, fingerprint(_chunk_type[0]))
+
+    return types.int64(), codegen
+
+
+@kernel
+def batch_span(m, d, sim, arg):
+    """Fly run ``sim`` (MuJoCo model ``m``, data ``d``) from step k[sim] to k1 of the Chunk at ``arg``."""
+    if load_word(arg) != _compiled_check():  # packed for another type than this code's: do nothing
+        return
+    c = _unpack(arg)
+    o, z = c.offsets, c.sizes
+    qpos = f64_view(load_word(d + o[0]), z[0])
+    qvel = f64_view(load_word(d + o[1]), z[1])
+    ctrl = f64_view(load_word(d + o[2]), z[2])
+    xfrc = f64_view(load_word(d + o[3]) + 8 * z[4], 6)
+    sensordata = f64_view(load_word(d + o[4]), z[3])
+    i = np.int64(sim)
+    if c.split:  # run_span's split step needs the current state's position and velocity stages
+        mj_step1(m, d)
+    _, reason, k = run_span(i, m, d, c.split, c.k[i], c.k1, c.n_steps, 0, c.tab, c.pl, c.runs, c.me, c.rec, qpos,
+                            qvel, ctrl, xfrc, c.ctrlrange[i], c.act, sensordata, c.contact_sensors)  # fmt: skip
+    c.k[i] = k
+    c.reason[i] = reason
+    c.done[i] = reason > 0 or (reason == 0 and c.k1 > c.n_steps)
+
+
+_SIGNATURE = (types.intp, types.intp, types.int32, types.intp)  # mjfBatchFunc(m, d, sim, arg)
+
+
+def pack_chunk(chunk: Chunk, ty=None) -> np.ndarray:
+    """The words of ``chunk`` (its ``check`` filled in); ``ty``: its numba type, if known."""
+    ty = ty if ty is not None else numba.typeof(chunk)
+    words = pack(chunk, ty)
+    words[0] = fingerprint(ty)
+    return words
+
+
+def batch_span_address(chunk: Chunk) -> int:
+    """The C address of :func:`batch_span` compiled (or loaded from the cache) for chunks of ``chunk``'s type."""
+    _chunk_type[0] = numba.typeof(chunk)
+    batch_span.compile(_SIGNATURE)
+    cres = batch_span.overloads[_SIGNATURE]
+    return cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
