@@ -7,10 +7,11 @@
    flight's set-up (re-trim, allocation, model load, record) is reported apart.
 2. Start-up: the core's compile time (cold numba cache) and a whole
    ``fly --duration 1`` process with the cache warm.
-3. Campaign throughput: ``run_batch`` (one Batch, the compiled control step
-   of every run between steps) for N = 256 and 1024, next to ``Batch.step``
-   with no controller on the same model and stepping (persistent, stage VEL):
-   the engine's ceiling.
+3. Campaign throughput: ``run_batch`` (every run in MuJoCo's batch, flown by
+   the compiled core on the batch's threads) for N = 256 and 1024, next to
+   ``Batch.step`` with no controller on the same model (persistent, stage
+   VEL): a call per step from the hover (the ceiling of the first benches),
+   ``nstep`` steps per call from the hover, and ``nstep`` from a flying state.
 4. Video: a 10 s flight rendered to 640x480 at 30 fps, split into physics,
    rendering and encoding.
 5. Analysis: all 63 failure sets classified, in process and as the
@@ -69,10 +70,13 @@ def closed_loop(repeats: int) -> dict:
     terms included); ``flight_setup_ms`` is the rest of fly() (re-trim LP and
     tie-break, allocation, model load, the record); ``c_step_us`` is
     ``mj_step(model, data, nstep=N)`` on the same model, ``bare_step_us`` a
-    Python loop of ``mj_step``. Repeats are interleaved and every ratio is
-    taken within a repeat.
+    Python loop of ``mj_step``, both with MuJoCo's profiling timers off as in
+    fly()'s loop (:func:`~hexfail_mj.core.libmujoco.timers_off`);
+    ``c_step_timers_us`` is the C loop with the timers the Python bindings
+    install. Repeats are interleaved and every ratio is taken within a repeat.
     """
     from .analysis.lqr import design_lqr
+    from .core.libmujoco import timers_off
     from .sim.flight import FlightConfig, fly
     from .sim.model import load_model
 
@@ -83,17 +87,20 @@ def closed_loop(repeats: int) -> dict:
     rows = []
     for _ in range(repeats):
         model = load_model(cfg.params)
-        c = _c_step_us(model, steps)
-        bare = _bare_step_us(model, steps)
+        with_timers = _c_step_us(model, steps)
+        with timers_off():
+            c = _c_step_us(model, steps)
+            bare = _bare_step_us(model, steps)
         t = time.perf_counter()
         rec = fly(cfg, K=K)
         total = time.perf_counter() - t
         loop = rec.loop_wall_s / steps * 1e6
-        rows.append((c, bare, loop, total, loop / c, loop / bare))
+        rows.append((c, bare, with_timers, loop, total, loop / c, loop / bare))
     med = [statistics.median(col) for col in zip(*rows, strict=True)]
-    c, bare, loop, total, vs_c, vs_bare = med
+    c, bare, with_timers, loop, total, vs_c, vs_bare = med
     return {
         "c_step_us": c,
+        "c_step_timers_us": with_timers,
         "bare_step_us": bare,
         "closed_loop_step_us": loop,
         "closed_loop_vs_c": vs_c,
@@ -126,62 +133,99 @@ def compile_and_startup() -> dict:
     return {"compile_s": cold - warm, "startup_s": warm}
 
 
-def _bare_batch_rate(model, n: int, steps: int, duration_s: float, applied: float) -> float:
-    """sim-s per wall-s of Batch.step alone (persistent, stage VEL) from the hover keyframe, with a
-    constant generalized force ``applied`` on the free joint, as every flight applies its drag and
-    torques (0: none, the engine's ceiling)."""
+def _hover_batch_rate(model, n: int, steps: int, duration_s: float, nstep: int) -> float:
+    """sim-s per wall-s of Batch.step alone (persistent, stage VEL) from the hover keyframe, ``nstep``
+    steps per call (1: a call per step; CHUNK_STEPS: MuJoCo's C loop inside the batch)."""
     import mujoco
     from mujoco.batch import Batch
 
-    from .sim.model import free_joint_dofs
-
     batch = Batch(model, n, nthread=0, persistent=True)
     batch.reset(keyframe=[model.key("hover").id] * n)
-    batch.bind("qfrc_applied")[:, free_joint_dofs(model)] = applied
     vel = mujoco.mjtStage.mjSTAGE_VEL.value
     t = time.perf_counter()
-    for _ in range(steps):
-        batch.step(stage=vel)
+    for _ in range(steps // nstep):
+        batch.step(nstep=nstep, stage=vel)
     return n * duration_s / (time.perf_counter() - t)
 
 
+def _flying_state(duration_s: float):
+    """MuJoCo's model and integration state of the 1,3,5 flight after ``duration_s``: tilted,
+    spinning and commanded as the campaign's vehicles are (the dead motors' ranges closed)."""
+    import mujoco
+    import numpy as np
+
+    from .core.loops import fly_loop
+    from .sim.flight import FlightConfig, prepare_flight
+
+    fs = prepare_flight(FlightConfig(failed=(1, 3, 5), duration_s=duration_s, at_s=0.5))
+    fly_loop(fs.model._address, fs.data._address, fs.split, fs.n_steps, *fs.tail)
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(fs.model, spec))
+    mujoco.mj_getState(fs.model, fs.data, state, spec)
+    return fs.model, state
+
+
+def _flying_batch_rate(model, state, n: int, steps: int, duration_s: float, nstep: int) -> float:
+    """sim-s per wall-s of Batch.step(nstep) on ``n`` copies of a flying ``state``, its controls held;
+    each call starts again from that state (outside the timing), so the vehicles stay in the air."""
+    import mujoco
+    from mujoco.batch import Batch
+
+    batch = Batch(model, n, nthread=0, persistent=True)
+    vel = mujoco.mjtStage.mjSTAGE_VEL.value
+    wall = 0.0
+    for _ in range(steps // nstep):
+        batch.state[:] = state
+        t = time.perf_counter()
+        batch.step(nstep=nstep, stage=vel)
+        wall += time.perf_counter() - t
+    return n * duration_s / wall
+
+
 def campaign(sizes, repeats: int, duration_s: float = 2.0) -> list[dict]:
+    """Campaign throughput (``run_batch``, the 1,3,5 failure) against three ceilings of MuJoCo's batch
+    on the same model, all with MuJoCo's profiling timers off as in the campaign: ``ceiling``, a
+    ``Batch.step`` call per step from the hover keyframe (the reference since the first bench);
+    ``ceiling_nstep``, ``Batch.step(nstep=CHUNK_STEPS)`` from the hover (MuJoCo's C loop in the batch);
+    ``ceiling_flying``, the same from a flying 1,3,5 state with its controls held (MuJoCo's own cost
+    of these flights, without the controller)."""
     import mujoco
 
     from .campaign import CampaignConfig, draw_scenarios, run_batch
+    from .core.libmujoco import timers_off
+    from .sim.batch import CHUNK_STEPS
     from .sim.model import load_model
 
     out = []
+    flying_model, flying = _flying_state(duration_s)
     for n in sizes:
         cfg = CampaignConfig(sets=((1, 3, 5),), runs=n, seed=0, duration_s=duration_s, kill_window_s=(0.5, 1.0))
         scen = draw_scenarios(cfg)
         run_batch(scen[:2], duration_s=0.01)  # warm: compiled code loaded
         steps = int(round(duration_s / 0.001))
-        rates, ceilings, ratios, shares, forced, forced_ratios = [], [], [], [], [], []
         model = load_model()
         model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+        rows = []
         for _ in range(repeats):
-            ceiling = _bare_batch_rate(model, n, steps, duration_s, 0.0)
-            with_forces = _bare_batch_rate(model, n, steps, duration_s, 1e-4)  # drag, torques: every flight
+            with timers_off():
+                per_step = _hover_batch_rate(model, n, steps, duration_s, 1)
+                nstep = _hover_batch_rate(model, n, steps, duration_s, CHUNK_STEPS)
+                fly_c = _flying_batch_rate(flying_model, flying, n, steps, duration_s, CHUNK_STEPS)
             res = run_batch(scen, duration_s=duration_s, detect_delay_s=cfg.detect_delay_s)
             rate = n * duration_s / res.wall_s
-            rates.append(rate)
-            ceilings.append(ceiling)
-            ratios.append(rate / ceiling)
-            forced.append(with_forces)
-            forced_ratios.append(rate / with_forces)
-            shares.append(res.physics_share)
+            rows.append((rate, per_step, nstep, fly_c, rate / per_step, rate / nstep, rate / fly_c, res.physics_share))
+        med = [statistics.median(col) for col in zip(*rows, strict=True)]
         out.append(
-            {
-                "n_sims": n,
-                "sim_s_per_wall_s": statistics.median(rates),
-                "ceiling_sim_s_per_wall_s": statistics.median(ceilings),
-                "ratio": statistics.median(ratios),
-                "physics_share": statistics.median(shares),
-                "ceiling_with_forces_sim_s_per_wall_s": statistics.median(forced),
-                "ratio_with_forces": statistics.median(forced_ratios),
-            }
-        )
+            dict(
+                zip(
+                    ("sim_s_per_wall_s", "ceiling_sim_s_per_wall_s", "ceiling_nstep_sim_s_per_wall_s",
+                     "ceiling_flying_sim_s_per_wall_s", "ratio", "ratio_nstep", "ratio_flying", "physics_share"),
+                    med,
+                    strict=True,
+                ),
+                n_sims=n,
+            )
+        )  # fmt: skip
     return out
 
 
@@ -255,7 +299,8 @@ def _main(argv) -> int:
     v = res["video"]
     print(
         f"closed loop : {res['closed_loop_step_us']:.2f} us/step vs MuJoCo's C loop {res['c_step_us']:.2f} us "
-        f"-> {res['closed_loop_vs_c']:.2f}x (target <= 1.3x); {res['real_time_factor']:.0f}x real time"
+        f"-> {res['closed_loop_vs_c']:.2f}x (target <= 1.3x); {res['real_time_factor']:.0f}x real time; "
+        f"the C loop with MuJoCo's profiling timers on: {res['c_step_timers_us']:.2f} us"
     )
     print(
         f"              a Python mj_step loop: {res['bare_step_us']:.2f} us/step; "
@@ -267,10 +312,11 @@ def _main(argv) -> int:
     )
     for c in res["campaign"]:
         print(
-            f"campaign    : N={c['n_sims']:>5}: {c['sim_s_per_wall_s']:.0f} sim-s/wall-s vs ceiling "
-            f"{c['ceiling_sim_s_per_wall_s']:.0f} -> {100 * c['ratio']:.0f}% (target >= 90%); "
-            f"{100 * c['physics_share']:.0f}% of the time inside Batch.step; "
-            f"{100 * c['ratio_with_forces']:.0f}% of the ceiling with the flights' generalized force applied"
+            f"campaign    : N={c['n_sims']:>5}: {c['sim_s_per_wall_s']:.0f} sim-s/wall-s -> "
+            f"{100 * c['ratio']:.0f}% of Batch.step per step ({c['ceiling_sim_s_per_wall_s']:.0f}; target >= 90%), "
+            f"{100 * c['ratio_nstep']:.0f}% of Batch.step(nstep) ({c['ceiling_nstep_sim_s_per_wall_s']:.0f}), "
+            f"{100 * c['ratio_flying']:.0f}% of Batch.step(nstep) flying ({c['ceiling_flying_sim_s_per_wall_s']:.0f}); "
+            f"{100 * c['physics_share']:.0f}% of the time inside MuJoCo's batch calls"
         )
     print(
         f"video       : {v['total_s']:.2f} s = physics {v['physics_s']:.2f} + render {v['render_s']:.2f} "

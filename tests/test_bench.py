@@ -10,7 +10,7 @@ def test_bench_quick_json_shape(capsys):
     out = json.loads(capsys.readouterr().out)
     keys = {"bare_step_us", "closed_loop_step_us", "closed_loop_ratio", "campaign", "video", "analysis_all_s"}
     keys |= {"flight_setup_ms", "flight_us_per_step", "real_time_factor", "analysis_cli_s"}
-    keys |= {"c_step_us", "closed_loop_vs_c", "compile_s", "startup_s"}
+    keys |= {"c_step_us", "c_step_timers_us", "closed_loop_vs_c", "compile_s", "startup_s"}
     assert keys <= set(out)
     assert [c["n_sims"] for c in out["campaign"]] == [32, 64]
     assert {
@@ -19,7 +19,10 @@ def test_bench_quick_json_shape(capsys):
         "ceiling_sim_s_per_wall_s",
         "ratio",
         "physics_share",
-        "ratio_with_forces",
+        "ratio_nstep",
+        "ratio_flying",
+        "ceiling_nstep_sim_s_per_wall_s",
+        "ceiling_flying_sim_s_per_wall_s",
     } <= set(out["campaign"][0])
     assert {"physics_s", "render_s", "encode_s", "total_s"} <= set(out["video"])
     assert out["video"]["frames"] == 301 and all(v > 0 for v in out["video"].values())
