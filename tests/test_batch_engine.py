@@ -14,7 +14,7 @@ from hexfail_mj.campaign import CampaignConfig, draw_scenarios, run_batch
 from hexfail_mj.core import batch_span as bs
 from hexfail_mj.core.libmujoco import library_path, timers_off
 from hexfail_mj.core.packing import fingerprint, pack, unpacker
-from hexfail_mj.sim.mjbatch import data_offsets
+from hexfail_mj.sim.mjbatch import CBatch, data_offsets
 from hexfail_mj.sim.model import load_model
 
 
@@ -64,6 +64,12 @@ def test_pack_round_trip_gives_views_of_every_leaf():
 def test_pack_refuses_what_it_cannot_represent():
     with pytest.raises(TypeError, match="cannot pack"):
         pack(("text",), numba.typeof(("text",)))
+    wrong = _sample()._replace(x=np.zeros((3, 4), dtype=np.float32))  # another dtype than the type's
+    with pytest.raises(TypeError, match="cannot pack float32"):
+        pack(wrong, _TYPE)
+    strided = _sample()._replace(x=np.zeros((3, 8))[:, ::2])  # not C-contiguous, as the type says
+    with pytest.raises(TypeError, match="cannot pack"):
+        pack(strided, _TYPE)
 
 
 def test_data_offsets_locate_mjdatas_pointers():
@@ -74,6 +80,16 @@ def test_data_offsets_locate_mjdatas_pointers():
     d = mujoco.MjData(model)
     for name in names:
         assert ctypes.c_uint64.from_address(d._address + off[name]).value == getattr(d, name).ctypes.data
+    # by name, in mjData's order: not an empty array or the buffer that shares an address with the one sought
+    assert [off[n] for n in names] == sorted(off.values()) and len(set(off.values())) == len(names)
+    assert off["qvel"] - off["qpos"] == 8  # adjacent fields (mjdata.h)
+
+
+def test_batch_apply_checks_its_ids():
+    batch = CBatch(load_model(), 3, 1)
+    for ids in ([2, 1], [0, 3], [-1], [1, 1]):
+        with pytest.raises(ValueError, match=r"ids must be sorted, unique and in \[0, 3\)"):
+            batch.apply(0, ids, 0)  # refused before MuJoCo is called
 
 
 def test_timers_off_restores_mujocos_timer_callback():
@@ -92,5 +108,5 @@ def test_code_compiled_for_another_type_is_refused(monkeypatch):
     scen = draw_scenarios(CampaignConfig(sets=((1, 3, 5),), runs=2, seed=0, duration_s=0.05))
     run_batch(scen, duration_s=0.05)  # compiled (or loaded) for the real type
     monkeypatch.setattr(bs, "fingerprint", lambda ty: 12345)
-    with pytest.raises(RuntimeError, match="made for other types; delete that folder"):
+    with pytest.raises(RuntimeError, match="made for other argument types .* delete that folder"):
         run_batch(scen, duration_s=0.05)

@@ -35,7 +35,8 @@ DATA_FIELDS = ("qpos", "qvel", "ctrl", "qfrc_applied", "sensordata")
 class Chunk(NamedTuple):
     """One ``mjb_apply`` call's argument (rows of the arrays are runs).
 
-    check: :func:`~.packing.fingerprint` of this tuple's type; k1: the step
+    check: :func:`~.packing.fingerprint` of this tuple's type (written into the packed words by
+    :func:`pack_chunk`; the tuple itself may hold 0); k1: the step
     the chunk ends before; n_steps: the flight's last step; split: step with
     mj_step2/mj_step1; offsets (5,): byte offsets in mjData of the pointers
     to DATA_FIELDS; sizes (5,): nq, nv, nu, nsensordata and the free joint's

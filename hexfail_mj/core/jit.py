@@ -1,7 +1,7 @@
 """The one way the core compiles a function.
 
-``nopython`` and cached on disk, ``nogil`` so that a campaign's kernel can
-run beside MuJoCo's threads.
+``nopython`` and cached on disk, ``nogil`` so that compiled code never holds
+the GIL (a campaign's loop runs on MuJoCo's batch threads, called from C).
 
 The cache lives in ``$NUMBA_CACHE_DIR/hexfail_mj-<hash>`` (by default
 ``~/.cache/hexfail_mj/numba-<hash>``, or ``$XDG_CACHE_HOME``), where the hash

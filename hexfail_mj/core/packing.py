@@ -23,6 +23,7 @@ import numpy as np
 from numba import types
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
+from numba.np.numpy_support import as_dtype
 
 __all__ = ["pack", "unpacker", "fingerprint", "load_word", "f64_view"]
 
@@ -35,7 +36,8 @@ def fingerprint(ty) -> int:
 
 
 def pack(obj, ty) -> np.ndarray:
-    """The words of ``obj`` (NamedTuples, tuples, arrays, ints, floats, bools) of numba type ``ty``."""
+    """The words of ``obj`` (NamedTuples, tuples, arrays, ints, floats, bools) of numba type ``ty``;
+    TypeError for an array whose dtype, dimensions or contiguity is not the type's."""
     out: list[int] = []
     _pack(obj, ty, out)
     return np.array(out, dtype=np.int64)
@@ -46,6 +48,11 @@ def _pack(obj, ty, out: list) -> None:
         for o, t in zip(obj, ty.types, strict=True):
             _pack(o, t, out)
     elif isinstance(ty, types.Array):
+        if (
+            not isinstance(obj, np.ndarray) or obj.dtype != as_dtype(ty.dtype) or obj.ndim != ty.ndim
+            or (ty.layout == "C" and not obj.flags.c_contiguous)
+        ):  # fmt: skip
+            raise TypeError(f"cannot pack {getattr(obj, 'dtype', type(obj))} {getattr(obj, 'shape', '')} as a {ty}")
         out.append(obj.ctypes.data)
         out.extend(obj.shape)
         out.extend(obj.strides)

@@ -90,7 +90,8 @@ class Conditions:
 class BatchResult:
     """Per run: the metric accumulators (a row of :mod:`hexfail_mj.core.reduce`) and the end
     reason; ``done``: runs that ended (crashed or ran their full duration); ``interrupted``:
-    Ctrl-C stopped the batch."""
+    Ctrl-C stopped the batch; ``physics_share``: the share of the wall time spent inside MuJoCo's
+    batch calls, which fly the runs (physics and the compiled control step)."""
 
     acc: np.ndarray
     reasons: list
@@ -100,7 +101,7 @@ class BatchResult:
     setpoint: np.ndarray
     period_s: float
     duration_s: float
-    physics_share: float = 0.0
+    physics_share: float = 0.0  # share of the wall time inside MuJoCo's batch calls (physics and control)
     detections: list = dataclasses.field(default_factory=list)
     touchdown: np.ndarray | None = None
 
@@ -182,11 +183,17 @@ class _Engine:
         t = time.perf_counter()
         failed = self.batch.apply(self.func, live, words.ctypes.data)
         self.engine_s += time.perf_counter() - t
-        if failed:  # MuJoCo raised an error in these runs (they keep their state): they end, diverged
+        if failed:  # MuJoCo raised an error in these runs (it restored their state): they end, diverged
             c.done[failed] = True
             c.reason[failed] = END_REASONS.index("diverged")
-        if np.all(c.reason[live] == NOT_RUN):
-            raise RuntimeError(f"the compiled batch_span in {CACHE_DIR} was made for other types; delete that folder")
+        idle = live[c.reason[live] == NOT_RUN]
+        if idle.size == live.size:
+            raise RuntimeError(
+                f"the compiled batch_span in {CACHE_DIR} was made for other argument types (a change outside "
+                "hexfail_mj/core/); delete that folder to compile it again"
+            )
+        if idle.size:  # the compiled loop raised (numba printed why): these runs stopped somewhere in the chunk
+            raise RuntimeError(f"the compiled loop failed in runs {', '.join(str(i) for i in idle[:10])}")
         for i in live[c.reason[live] == NEEDS_PLAN]:
             tab, _, found = self.planner.plan(int(i), int(c.k[i]), c.runs, c.tab, self.failures[i], *self.models[i])
             self.chunk = c = c._replace(tab=tab)

@@ -2,7 +2,7 @@
 
 A campaign flies each run in a compiled function that MuJoCo's batch calls
 on its own threads, ``mjb_apply`` (the function steps the run's ``mjData``
-with ``mj_step`` itself): the Python ``Batch`` offers ``step`` but not
+itself, with ``mj_step2`` and ``mj_step1``): the Python ``Batch`` offers ``step`` but not
 ``apply``, nor the ``mjBatch*`` it wraps. :class:`CBatch` makes its own
 batch with ``mjb_makeBatch`` and calls the few functions the campaign needs.
 ctypes releases the GIL for each call. :func:`data_offsets` finds where an
@@ -57,9 +57,11 @@ class BatchCallError(RuntimeError):
         super().__init__(f"{call}: MuJoCo failed in {len(self.ids)} simulation(s), first {self.messages[0]}")
 
 
-def _view(address: int, shape, dtype) -> np.ndarray:
+def _view(address: int, shape, dtype, owner=None) -> np.ndarray:
+    """An array over memory at ``address`` that keeps ``owner`` (the batch that holds it) alive."""
     count = int(np.prod(shape))
     buf = (ctypes.c_char * (count * np.dtype(dtype).itemsize)).from_address(address)
+    buf.owner = owner
     return np.frombuffer(buf, dtype=dtype).reshape(shape)
 
 
@@ -80,11 +82,11 @@ class CBatch:
         self._free = weakref.finalize(self, _lib.mjb_deleteBatch, ptr)
         self.nthread = _lib.mjb_nthread(ptr)
         nstate = _lib.mjb_nstate(ptr)
-        state = _view(_lib.mjb_state(ptr), (self.nsim, nstate), np.float64)
+        state = _view(_lib.mjb_state(ptr), (self.nsim, nstate), np.float64, self)
         self.qpos = self._component(state, mujoco.mjtState.mjSTATE_QPOS)
         self.qvel = self._component(state, mujoco.mjtState.mjSTATE_QVEL)
-        self.warning = _view(_lib.mjb_warning(ptr), (self.nsim, mujoco.mjtWarning.mjNWARNING.value, 2), np.int32)
-        self.status = _view(_lib.mjb_status(ptr), (self.nsim,), np.int32)
+        self.warning = _view(_lib.mjb_warning(ptr), (self.nsim, mujoco.mjtWarning.mjNWARNING.value, 2), np.int32, self)
+        self.status = _view(_lib.mjb_status(ptr), (self.nsim,), np.int32, self)
 
     def _component(self, state: np.ndarray, component) -> np.ndarray:
         size = _int()
@@ -98,7 +100,7 @@ class CBatch:
         ptr = _lib.mjb_expand(self._ptr, name.encode(), ctypes.byref(size), ctypes.byref(elemsize))
         if not ptr or elemsize.value != 8:
             raise ValueError(f"mjb_expand: {name!r} is not an mjtNum model field")
-        return _view(ptr, (self.nsim, size.value), np.float64)
+        return _view(ptr, (self.nsim, size.value), np.float64, self)
 
     def set_const(self) -> None:
         self._check("mjb_setConst", _lib.mjb_setConst(self._ptr, None, 0), None)
@@ -115,10 +117,14 @@ class CBatch:
         """``nstep`` calls of mj_step on every simulation, then the stages up to ``stage``."""
         self._check("mjb_step", _lib.mjb_step(self._ptr, None, 0, int(nstep), int(stage)), None)
 
-    def apply(self, func: int, ids: np.ndarray, arg: int) -> list[int]:
+    def apply(self, func: int, ids, arg: int) -> list[int]:
         """Run C function ``func(m, d, sim, arg)`` (an ``mjfBatchFunc`` address) on simulations ``ids``
-        (sorted int32) on the batch's threads, saving each state back; returns the simulations in which
-        MuJoCo raised an error (they keep the state they had before the call)."""
+        (sorted, unique) on the batch's threads, saving each state back; returns the simulations in
+        which MuJoCo raised an error (MuJoCo restores their state as it was before the call; what
+        ``func`` wrote elsewhere stays)."""
+        ids = np.ascontiguousarray(ids, dtype=np.int32)
+        if ids.size and (ids[0] < 0 or ids[-1] >= self.nsim or np.any(np.diff(ids) <= 0)):
+            raise ValueError(f"mjb_apply: ids must be sorted, unique and in [0, {self.nsim})")
         failed = _lib.mjb_apply(self._ptr, ids.ctypes.data, int(ids.size), func, arg, 1)
         return [int(i) for i in ids if self.status[i]] if failed else []
 
@@ -134,23 +140,28 @@ class CBatch:
 def data_offsets(model: mujoco.MjModel, names) -> dict[str, int]:
     """Byte offsets, within an ``mjData``, of the pointers to its arrays ``names`` (``"qpos"``, ...).
 
-    Found by reading an ``mjData`` of ``model`` for the addresses of the arrays
-    the Python bindings show, and checked on a second one: the layout of the
-    struct belongs to the installed MuJoCo, not to this package.
+    mjData keeps its array pointers in one block that starts with ``buffer``,
+    right after the ``energy`` array, in the order of ``mujoco.introspect``'s
+    description of the struct (the installed MuJoCo's header). The offsets are
+    taken from that order and checked, on two ``mjData`` of ``model``, to hold
+    the addresses of the arrays the Python bindings show.
     """
-    found = [_find_pointers(mujoco.MjData(model), names) for _ in range(2)]
-    if found[0] != found[1] or len(found[0]) != len(names):
-        raise RuntimeError(f"could not locate mjData's pointers to {', '.join(names)}")
-    return found[0]
+    from mujoco.introspect import ast_nodes, structs  # 0.2 s to import: only for a campaign
 
-
-def _find_pointers(data: mujoco.MjData, names) -> dict[str, int]:
-    want = {getattr(data, n).ctypes.data: n for n in names}
-    found: dict[str, int] = {}
-    page, offset = 512, 0  # small reads: none goes far past the last pointer sought
-    while len(found) < len(want) and offset < (1 << 24):  # the pointers follow mjData's statistics arrays
-        words = _view(data._address + offset, (page // 8,), np.uint64)
-        for j in np.flatnonzero(np.isin(words, np.array(list(want), dtype=np.uint64))):
-            found.setdefault(want[int(words[j])], offset + 8 * int(j))
-        offset += page
-    return found
+    fields = structs.STRUCTS["mjData"].fields
+    order = [f.name for f in fields]
+    first = order.index("buffer")
+    if order[first - 1] != "energy" or any(
+        not isinstance(fields[i].type, ast_nodes.PointerType)
+        for i in range(first, max(order.index(n) for n in names) + 1)
+    ):
+        raise RuntimeError("this MuJoCo's mjData does not keep its array pointers after energy")
+    out = {}
+    for _ in range(2):
+        data = mujoco.MjData(model)
+        base = data.energy.ctypes.data - data._address + data.energy.nbytes
+        out = {n: base + 8 * (order.index(n) - first) for n in names}
+        for n, off in out.items():
+            if ctypes.c_uint64.from_address(data._address + off).value != getattr(data, n).ctypes.data:
+                raise RuntimeError(f"could not locate mjData's pointer to {n}")
+    return out
