@@ -28,19 +28,17 @@ from ..analysis.motors import rotor_indices
 from ..analysis.params import HexParams
 from ..controllers import BUILTIN, controller_tables, is_builtin, switches
 from ..core.batch_span import DATA_FIELDS, NOT_RUN, Chunk, batch_span, batch_span_address, pack_chunk
-from ..core.detector import detector_constants, new_detector
 from ..core.jit import CACHE_DIR, announce_compile
 from ..core.libmujoco import timers_off
-from ..core.loops import NEEDS_PLAN, Measure, Record
-from ..core.plant import plant_constants
-from ..core.reduce import new_accumulators, reduction_windows, reference_time
-from ..core.step import new_runs
-from .environment import Environment, configure_plant, configure_run
+from ..core.loops import NEEDS_PLAN, Record
+from ..core.reduce import reference_time
+from .environment import Environment
 from .flight import DIVERGENCE_WARNINGS, END_REASONS, contact_sensors, failure_events, hover_setpoint
 from .frames import mujoco_state
 from .mjbatch import CBatch, data_offsets
 from .model import free_joint_dofs, load_model, rotor_ids
 from .replan import Planner, core_events, failure_list
+from .runs import RunSpec, core_inputs
 
 __all__ = ["Scenario", "Conditions", "BatchResult", "run_batch"]
 
@@ -274,7 +272,6 @@ def run_batch(
         raise ValueError(f"campaigns fly the compiled controllers only ({', '.join(BUILTIN)}), not {controller!r}")
     planner = Planner(p, PNPNPN, K, setpoint, dt=dt)
     healthy = planner.controller((), np.ones(6), {})
-    pl = plant_constants(p, PNPNPN, dt, 1)
     models = [parse_detector(s.detect) if s.detect else (detect, detect_delay_s) for s in scenarios]
     simple = all(m != "residual" for m, _ in models) and all(
         all(f.kind == "total" and f.t_s == s.at_s for f in s.failure_list) for s in scenarios
@@ -299,26 +296,15 @@ def run_batch(
         configs = [healthy]
         events = [core_events(s.failure_list, dt, n_steps, m, d) for s, (m, d) in zip(scenarios, models, strict=True)]
     tab = controller_tables(controller, configs, p, PNPNPN, px4_airmode)
-    det = new_detector(N, 6, [m == "residual" for m, _ in models], healthy.omega_r_bar**2,
-                       detector_constants(p, PNPNPN, dt))  # fmt: skip
-    runs = new_runs(events, healthy.omega_r_bar**2, pl.spin, [s.torque_nm for s in scenarios], det)
     cond = conditions or Conditions()
-    turbulent = any(s.turbulence is not None for s in scenarios)
-    pl = configure_plant(pl, cond.noise, turbulent, cond.ground_effect, 1.0 / dt, p.g)
-    for i, s in enumerate(scenarios):
+    specs = []
+    for s, ev, (m, _) in zip(scenarios, events, models, strict=True):
         start = s.at_s + (detect_delay_s if s.failed else 0.0) + cond.land_after_s
         land_step = int(round(start / dt)) if s.land else None
         env = Environment(land_step, cond.descent_rate_m_s, s.wind_ned_m_s, s.turbulence, s.seed)
-        configure_run(runs, i, env, altitude_m, dt)
-    ref_s = [reference_time(s.at_s, duration_s, dt) for s in scenarios]
-    windows = np.array([reduction_windows(t, duration_s) for t in ref_s]).reshape(N, 2)
-    me = Measure(
-        count_from=np.array([int(round(t / dt)) for t in ref_s], dtype=np.int64),
-        tail_start_s=np.ascontiguousarray(windows[:, 0]),
-        growth_ref_s=np.ascontiguousarray(windows[:, 1]),
-        acc=new_accumulators(N),
-        setpoint=setpoint,
-    )
+        specs.append(RunSpec(ev, s.torque_nm, m == "residual", env, reference_time(s.at_s, duration_s, dt)))
+    pl, runs, me = core_inputs(p, PNPNPN, dt, 1, healthy.omega_r_bar**2, specs, setpoint, duration_s, altitude_m,
+                               cond.noise, cond.ground_effect)  # fmt: skip
     shared = (tab, pl, runs, me, n_steps, planner, models)
     engine = _Engine(model, scenarios, setpoint, threads, shared)
     announce_compile(batch_span)

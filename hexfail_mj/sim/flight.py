@@ -43,19 +43,18 @@ from ..analysis.motors import motor_numbers, rotor_indices
 from ..analysis.params import PAPER_X0, HexParams
 from ..analysis.sampling import sampled_spectral_radius, slowest_stable_rate
 from ..controllers import AIRMODES, BUILTIN, controller_tables, is_builtin, load_controller, switches
-from ..core.detector import detector_constants, new_detector
 from ..core.jit import announce_compile
 from ..core.libmujoco import timers_off
-from ..core.loops import NEEDS_PLAN, Measure, Record, fly_loop, fly_span
-from ..core.plant import plant_constants
-from ..core.reduce import new_accumulators, reduction_windows, reference_time
-from ..core.step import KILL, SWITCH, new_runs
+from ..core.loops import NEEDS_PLAN, Record, fly_loop, fly_span
+from ..core.reduce import new_accumulators, reference_time
+from ..core.step import KILL, SWITCH
 from ..core.wind import TURBULENCE_W20_KT
-from .environment import Environment, configure_plant, configure_run
+from .environment import Environment
 from .frames import mujoco_state, paper_states
 from .model import free_joint_dofs, load_model, rotor_ids
 from .noise import NoiseFileError, NoiseModel
 from .replan import Planner, core_events, failure_list
+from .runs import RunSpec, core_inputs
 
 __all__ = [
     "FlightConfig",
@@ -701,28 +700,17 @@ def prepare_flight(
     # Total losses at one time, learnt by the oracle (or never): the failure configuration is known in
     # advance (a SWITCH event to row 1; every controller). Otherwise the loop stops for each plan.
     general = not cfg.simple_failures
-    pl = plant_constants(p, layout, dt, every)
-    tail_start, growth_ref = reduction_windows(cfg.reference_s, cfg.duration_s)
-    period = every * dt
-    det = new_detector(1, n, [cfg.detect == "residual"], healthy.omega_r_bar**2, detector_constants(p, layout, period))
     if general:
         events = core_events(failures, dt, n_steps, cfg.detect, cfg.detect_delay_s)
         configs, failure = [healthy], healthy
     else:
         failure = healthy if not cfg.failed else planner.controller(cfg.rotor_indices, np.ones(n), {})
         events, configs = failure_events(cfg.rotor_indices, kill_step, switch_step), [healthy, failure]
-    runs = new_runs([events], healthy.omega_r_bar**2, pl.spin, cfg.disturbance_torque_nm, det)
-    pl = configure_plant(pl, cfg.noise, cfg.turbulence is not None, cfg.ground_effect, 1.0 / (every * dt), p.g)
     land_step = int(round(cfg.land_start_s / dt)) if cfg.land else None
     env = Environment(land_step, cfg.descent_rate_m_s, cfg.wind_ned_m_s, cfg.turbulence, cfg.seed)
-    configure_run(runs, 0, env, cfg.altitude_m, dt)
-    me = Measure(
-        count_from=np.array([int(round(cfg.reference_s / dt))], dtype=np.int64),
-        tail_start_s=np.array([tail_start]),
-        growth_ref_s=np.array([growth_ref]),
-        acc=new_accumulators(1),
-        setpoint=setpoint,
-    )
+    spec = RunSpec(events, cfg.disturbance_torque_nm, cfg.detect == "residual", env, cfg.reference_s)
+    pl, runs, me = core_inputs(p, layout, dt, every, healthy.omega_r_bar**2, [spec], setpoint, cfg.duration_s,
+                               cfg.altitude_m, cfg.noise, cfg.ground_effect)  # fmt: skip
     S = n_steps // cfg.steps_per_record + 2
     rec = Record(
         cfg.steps_per_record,
