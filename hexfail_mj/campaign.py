@@ -270,11 +270,16 @@ def summarize(scenarios, metrics, reasons, sets, p=None, detectors=None, detecti
             entry[key] = {"p50": float(np.percentile(vals, 50)), "p95": float(np.percentile(vals, 95))}
         if isinstance(chosen, str):
             entry["spec"] = chosen
-        if label is not None:
-            entry.update(_detection_stats(label, [scenarios[i] for i in rows], [detections[i] for i in rows]))
-            entry["success_rate"] = (entry["runs"] - entry["lost"]) / entry["runs"]
         if landings is not None:
             entry["landing"] = _landing_summary([landings[i] for i in rows])
+        if label is not None:
+            entry.update(_detection_stats(label, [scenarios[i] for i in rows], [detections[i] for i in rows]))
+            # a landing ends on the ground, which the hover's verdict calls lost: its success is the landing's
+            entry["success_rate"] = (
+                entry["landing"]["success_rate"]
+                if landings is not None
+                else (entry["runs"] - entry["lost"]) / entry["runs"]
+            )
         out.append(entry)
     return out
 

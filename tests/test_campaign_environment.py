@@ -73,6 +73,8 @@ def test_landing_campaign_table(tmp_path, capsys):
     assert spin["landing"]["landed"] == 3 and spin["landing"]["success_rate"] == 1.0
     assert spin["landing"]["touchdown_speed_m_s"]["p95"] <= 1.0
     assert unc["landing"]["crashed"] == 3 and unc["landing"]["success_rate"] == 0.0
+    # the detector table's success is the landing's (a landed vehicle's hover verdict is "lost")
+    assert spin["success_rate"] == 1.0 and unc["success_rate"] == 0.0
     assert out["land"] and out["turbulence"] == "light" and out["yaw_damping_n_m_s"] == 0.016
     head = (tmp_path / "campaign.csv").read_text().splitlines()[0]
     assert "landing_success_rate" in head and "touchdown_speed_m_s_p95" in head
