@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -21,21 +22,32 @@ class UsageError(Exception):
     """Bad command-line input; the message is one line."""
 
 
+#: A negative number or a comma list starting with one (``-3,0,0``), which argparse would take for an option.
+_NEGATIVE = re.compile(r"^-\d*\.?\d+(e[-+]?\d+)?(,[-+]?\d*\.?\d+(e[-+]?\d+)?)*$", re.IGNORECASE)
+
+
 class ArgumentParser(argparse.ArgumentParser):
-    """argparse that raises UsageError instead of printing usage and exiting."""
+    """argparse that raises UsageError instead of printing usage and exiting, and takes a value that
+    is a negative number or a comma list of numbers starting with one (``--wind -3,0,0``)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE  # argparse's own: plain numbers only
 
     def error(self, message: str):  # noqa: D401
         raise UsageError(message)
 
 
-def add_profile_option(ap: argparse.ArgumentParser) -> None:
-    """``--profile paper|realistic`` (:data:`hexfail_mj.analysis.params.PROFILES`), the same in every CLI."""
+def add_profile_option(ap: argparse.ArgumentParser, overrides: bool = True) -> None:
+    """``--profile paper|realistic`` (:data:`hexfail_mj.analysis.params.PROFILES`), the same in every CLI;
+    ``overrides``: the CLI has --motor-tau, --rotor-inertia and --yaw-damping too."""
     ap.add_argument(
         "--profile",
         choices=("paper", "realistic"),
         default="paper",
         help="vehicle parameters: paper (Table 1, default) or realistic (Table 1 with estimated rotor inertia, "
-        "motor lag and yaw damping; docs/method.md); --motor-tau, --rotor-inertia, --yaw-damping override it",
+        "motor lag and yaw damping; docs/method.md)"
+        + ("; --motor-tau, --rotor-inertia, --yaw-damping override it" if overrides else ""),
     )
 
 
@@ -89,6 +101,36 @@ def run(prog: str, body: Callable[[], int]) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except Exception as e:  # an error raised by clean-up code while Ctrl-C unwound (a video writer's, say)
+        if not _interrupted(e):
+            raise
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+
+
+def writable(folder: Path) -> bool:
+    """Whether a file can be created in ``folder``: tried, since permissions alone do not tell (root
+    passes ``os.access`` on a read-only file system or /proc)."""
+    import tempfile
+
+    if not os.access(folder, os.W_OK):
+        return False
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
+
+
+def _interrupted(e: BaseException) -> bool:
+    """Whether Ctrl-C is behind exception ``e`` (an error raised while a KeyboardInterrupt unwound)."""
+    seen = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ if e.__cause__ is not None else (None if e.__suppress_context__ else e.__context__)
+    return False
 
 
 def output_folder(path: str, option: str = "--out") -> Path:
@@ -100,7 +142,7 @@ def output_folder(path: str, option: str = "--out") -> Path:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise UsageError(f"{option} {path!r}: cannot make the folder ({e.strerror or e})") from None
-    if not os.access(out, os.W_OK):
+    if not writable(out):
         raise UsageError(f"{option} {path!r} is not writable")
     return out
 

@@ -36,7 +36,7 @@ def _parse(argv):
     ap.add_argument("--duration", type=float, default=10.0, help="flight length [s] (default 10)")
     ap.add_argument("--detect-delay", type=float, default=0.0, help="kill to controller switch [s] (default 0)")
     ap.add_argument("--px4-airmode", type=int, default=0, help="PX4's MC_AIRMODE for px4: 0, 1 or 2 (default 0)")
-    add_profile_option(ap)
+    add_profile_option(ap, overrides=False)
     ap.add_argument("--out", default="compare", help="folder for the plot and the video (default compare/)")
     ap.add_argument("--no-video", action="store_true", help="do not render the video grid")
     ap.add_argument("--width", type=int, default=480, help="width of each flight's tile [px] (default 480)")

@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 from pathlib import Path
 
-from .cli import ArgumentParser, UsageError, add_profile_option, format_set, run
+from .cli import ArgumentParser, UsageError, add_profile_option, format_set, run, writable
 
 __all__ = ["main", "build_parser", "console"]
 
@@ -87,7 +86,8 @@ def build_parser() -> ArgumentParser:
         "--rotor-inertia",
         type=float,
         default=None,
-        help="rotor inertia J_r [kg m^2] (default 0; Table 1 has none; needs --motor-tau >= 0.02)",
+        help="rotor inertia J_r [kg m^2] (default 0; Table 1 has none; needs --motor-tau >= 0.02; the healthy yaw "
+        "loop needs more, 38 ms for 8e-5: the summary notes it)",
     )
     ap.add_argument(
         "--yaw-policy",
@@ -212,7 +212,7 @@ def _check_output(path: str | None, suffixes: tuple[str, ...], what: str, create
         raise UsageError(f"{what} {path!r}: {str(parent)!r} is not a folder")
     if not parent.is_dir():
         raise UsageError(f"{what} {path!r}: folder {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK):
+    if not writable(parent):
         raise UsageError(f"{what} {path!r}: folder {str(parent)!r} is not writable")
     if p.is_dir():
         raise UsageError(f"{what} {path!r} is a folder")
@@ -342,7 +342,13 @@ def _parse(argv):
     video = None
     if not args.no_video:  # last: the default folder videos/ is made only once everything else is valid
         suffix = ("" if args.profile == "paper" else f"-{args.profile}") + ("-land" if args.land else "")
-        default = Path("videos") / f"fail-{format_set(failed).replace(',', '-')}{suffix}.mp4"
+        spec = args.fail[0].strip() if args.fail else ""
+        name = format_set(failed).replace(",", "-")  # a plain set: fail-1-3-5.mp4
+        if any(
+            c in spec for c in ":@"
+        ):  # partial, stuck or sequential: the spec in the name (fail-2_0.6, fail-1at2-4at5)
+            name = spec.replace(" ", "").replace(",", "-").replace(":", "_").replace("@", "at")
+        default = Path("videos") / f"fail-{name}{suffix}.mp4"
         video = _check_output(args.video or str(default), (".mp4",), "--video", create_default=args.video is None)
     return args, cfg, video, log, plot
 
@@ -399,18 +405,22 @@ def _summary_text(cfg, analysis, verdict, m, rec, video, log, plot, lm=None, lv=
         + ("" if all(f.kind == "total" for f in rec.failures) else " (of the total losses only)"),
         f"controller      : {controller_label(cfg)}",
         f"flight          : {verdict} over {m['horizon_s']:g} s ({rec.end_reason} at {rec.t_s[-1]:.2f} s)",
-        f"  measured {ref}; state then: {m['kill_position_error_m']:.3f} m from the setpoint, "
-        f"tilt {m['kill_tilt_deg']:.2f} deg",
-        f"  max deviation after it     : {m['max_position_error_m']:.4f} m",
-        f"  final position error       : {m['final_position_error_m']:.4f} m",
-        f"  max tilt                   : {m['max_tilt_deg']:.2f} deg",
-        f"  final yaw rate             : {m['final_yaw_rate_rad_s']:+.2f} rad/s{growing}"
-        + (
-            f" (steady spin M_psi / C = {spin:+.2f} rad/s)" if (spin := _steady_spin(cfg, analysis)) is not None else ""
-        ),
-        f"  peak rotor speed           : {m['peak_rotor_speed_rad_s']:.0f} rad/s",
-        f"  time saturated             : {m['saturated_s']:.3f} s",
     ]
+    if rec.end_reason != "duration" and rec.t_s[-1] < cfg.reference_s:  # nothing flew after the reference
+        lines.append(f"  it ended before {ref[5:]}: the healthy vehicle was lost, nothing was measured after")
+    else:
+        spin = _steady_spin(cfg, analysis)
+        lines += [
+            f"  measured {ref}; state then: {m['kill_position_error_m']:.3f} m from the setpoint, "
+            f"tilt {m['kill_tilt_deg']:.2f} deg",
+            f"  max deviation after it     : {m['max_position_error_m']:.4f} m",
+            f"  final position error       : {m['final_position_error_m']:.4f} m",
+            f"  max tilt                   : {m['max_tilt_deg']:.2f} deg",
+            f"  final yaw rate             : {m['final_yaw_rate_rad_s']:+.2f} rad/s{growing}"
+            + (f" (steady spin M_psi / C = {spin:+.2f} rad/s)" if spin is not None and abs(spin) >= 0.005 else ""),
+            f"  peak rotor speed           : {m['peak_rotor_speed_rad_s']:.0f} rad/s",
+            f"  time saturated             : {m['saturated_s']:.3f} s",
+        ]
     if lm is not None:
         lines += [f"landing         : {lv}"] + (
             [
@@ -441,7 +451,7 @@ def _detections_text(cfg, rec) -> str:
         return f"{model}: nothing reported"
     found = "; ".join(
         f"motors {format_set(d['motors'])} at {d['t_s']:.3f} s (eta "
-        + ",".join(f"{e:.2f}" for e in d["effectiveness"])
+        + ",".join("stuck" if k == "stuck" else f"{e:.2f}" for e, k in zip(d["effectiveness"], d["kinds"], strict=True))
         + (", false alarm)" if d["delay_s"] is None else f", {1000 * d['delay_s']:.0f} ms after the failure)")
         for d in rec.detections
     )
@@ -526,6 +536,10 @@ def _main(argv) -> int:
             "metrics": m,
             "landing": None if lm is None else {"verdict": lv, **lm},
             "yaw_damping_n_m_s": cfg.params.yaw_damping,
+            "wind_ned_m_s": list(cfg.wind_ned_m_s),
+            "turbulence": cfg.turbulence,
+            "noise": args.noise,
+            "seed": cfg.seed,
             "steady_yaw_rate_rad_s": _steady_spin(cfg, analysis),
             "video": None if video is None else str(video),
             "log": None if log is None else str(log),

@@ -83,6 +83,10 @@ def test_log_and_plot(tmp_path, capsys):
         (["--width", "5"], "--width and --height must be between 16 and 4096 pixels"),
         (["--fps", "0"], "--fps 0: must be between 1 and 240 frames per second"),
         (["--frobnicate"], "unrecognized arguments"),
+        (["--log", "/proc/run.npz"], "--log '/proc/run.npz': folder '/proc' is not writable"),  # root passes access()
+        (["--log", "ok.npz", "--plot", "/proc/run.png"], "--plot '/proc/run.png': folder '/proc' is not writable"),
+        (["--video", "/proc/x.mp4"], "--video '/proc/x.mp4': folder '/proc' is not writable"),
+        (["--wind", "-3,0"], "--wind '-3,0': expected three numbers"),  # a negative list is a value, not an option
     ],
 )
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, argv, msg):
@@ -163,3 +167,46 @@ def test_first_run_says_it_compiles_and_later_runs_do_not(tmp_path):
     assert "compiling the flight core once" in first.stderr
     assert "compiling" not in second.stderr
     assert any((tmp_path / "cache").rglob("*.nbi"))
+
+
+def test_negative_wind_components_are_values(capsys):
+    """--wind -3,0,0 (toward the south) parses as a value, as --wind=-3,0,0 does."""
+    assert main(["--fail", "1", "--duration", "3", "--no-video", "--wind", "-3,0,0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["wind_ned_m_s"] == [-3.0, 0.0, 0.0]
+
+
+def test_ctrl_c_behind_a_clean_up_error_exits_130(capsys):
+    """An error raised while Ctrl-C unwinds (a video writer closing its pipe) is still an interruption."""
+    from hexfail_mj.cli import run
+
+    def body():
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise RuntimeError("Error writing video") from None  # no __cause__, but the context is Ctrl-C
+
+    def chained():
+        try:
+            raise KeyboardInterrupt
+        finally:
+            raise RuntimeError("Error writing video")
+
+    assert run("prog", chained) == 130
+    assert capsys.readouterr().err == "prog: interrupted\n"
+    with pytest.raises(RuntimeError):  # "from None" hides the context: a real error, not hidden
+        run("prog", body)
+
+
+def test_default_video_names_tell_the_failure_kinds_apart(tmp_path):
+    """A partial, stuck or sequential spec gets its own default video name, not its motors' plain set's."""
+    from hexfail_mj.fly import _parse
+
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        names = {spec: _parse(["--fail", spec, "--duration", "8"])[2].name for spec in ("2", "2:0.6", "4:stuck",
+                                                                                        "1,4", "1@2,4@5")}  # fmt: skip
+    finally:
+        os.chdir(cwd)
+    assert names == {"2": "fail-2.mp4", "2:0.6": "fail-2_0.6.mp4", "4:stuck": "fail-4_stuck.mp4",
+                     "1,4": "fail-1-4.mp4", "1@2,4@5": "fail-1at2-4at5.mp4"}  # fmt: skip

@@ -610,7 +610,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     fs = prepare_flight(cfg, K, model)
     t0 = time.perf_counter()
     if is_builtin(cfg.controller):
-        announce_compile(fly_loop)
+        announce_compile(fly_loop, *((fly_span,) if fs.general else ()))
         head = (fs.model._address, fs.data._address, fs.split)
         with timers_off():
             j, reason, steps = fly_loop(*head, fs.n_steps, *fs.tail)
