@@ -300,11 +300,26 @@ def test_a_drifting_heading_is_not_recovered():
     from hexfail_mj.results.metrics import verdict_of
 
     held = {"final_position_error_m": 0.01, "max_position_error_m": 0.01, "final_yaw_rate_rad_s": 0.01,
-            "tail_heading_error_rad": math.radians(2.0), "tail_heading_change_rad": math.radians(0.2)}  # fmt: skip
+            "tail_heading_error_rad": math.radians(2.0), "tail_heading_change_rad": math.radians(0.2),
+            "tail_s": 2.0, "tail_heading_growth_rad": math.radians(0.2)}  # fmt: skip
     drifting = dict(held, tail_heading_change_rad=math.radians(2.0))
     assert verdict_of(held, "duration") == "recovered"
     assert verdict_of(drifting, "duration") == "yaw_sacrificed"
     assert verdict_of(dict(held, tail_heading_error_rad=math.radians(4.0)), "duration") == "yaw_sacrificed"
+    # a short tail: 0.4 deg in 0.5 s away from the setpoint is a 0.8 deg/s drift (motor 1's), not settled;
+    # the same 0.4 deg toward the setpoint is a heading still converging
+    short = dict(held, tail_s=0.5, tail_heading_change_rad=math.radians(0.4))
+    assert verdict_of(dict(short, tail_heading_growth_rad=math.radians(0.4)), "duration") == "yaw_sacrificed"
+    assert verdict_of(dict(short, tail_heading_growth_rad=-math.radians(0.4)), "duration") == "recovered"
+
+
+def test_short_flights_judge_a_yaw_drift_as_ten_second_ones_do():
+    """Motor 1 drifts at 0.8 deg/s (yaw uncontrollable): yaw_sacrificed over 4 s as over 10 s, where the
+    1-deg-across-the-tail rule alone passed the 4-s flight (its 0.5-s tail moved 0.4 deg)."""
+    from hexfail_mj.results.metrics import verdict
+
+    assert [verdict(fly(FlightConfig(failed=(1,), duration_s=T))) for T in (10.0, 4.0)] == ["yaw_sacrificed"] * 2
+    assert verdict(fly(FlightConfig(duration_s=4.0))) == "recovered"
 
 
 def test_a_given_gain_is_checked_too(p):

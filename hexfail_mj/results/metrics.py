@@ -19,7 +19,9 @@ Verdicts (thresholds justified in docs/method.md, "verdicts", not tuned to any c
                           :data:`YAW_RATE_HELD` (0.05 rad/s), the heading within
                           :data:`HEADING_HELD` (3 deg) of the setpoint over the whole
                           tail (the last quarter of the window) and settled there: it
-                          moved at most :data:`HEADING_SETTLED` (1 deg) across the tail
+                          moved at most :data:`HEADING_SETTLED` (1 deg) across the tail,
+                          and, if away from the setpoint, no faster than
+                          :data:`HEADING_DRIFT` (0.5 deg/s)
 ``"yaw_sacrificed"``      position held, heading not: spinning, drifting, or off
 ========================  ==============================================================
 """
@@ -58,6 +60,11 @@ LOST_M = 2.0
 YAW_RATE_HELD = 0.05
 HEADING_HELD = math.radians(3.0)
 HEADING_SETTLED = math.radians(1.0)
+#: The fastest a settled tail may drift away from the setpoint's heading [rad/s]: HEADING_SETTLED per 2 s,
+#: the tail of the default 10-s flight; a shorter tail must move proportionally less, so that a short
+#: flight cannot call a slow drift (a yaw-uncontrollable set's) settled only because it had no time to add
+#: up. A heading still converging (ending nearer the setpoint than it began the tail) is not drifting.
+HEADING_DRIFT = HEADING_SETTLED / 2.0
 #: |r| must have grown by more than this over the last second to count as still spinning up [rad/s].
 YAW_GROWTH_RAD_S = 0.01
 
@@ -92,7 +99,8 @@ def metrics_from_accumulators(acc: np.ndarray, setpoint, period_s: float) -> dic
     ``final_position_error_m`` (from the setpoint), ``final_speed_m_s``,
     ``max_tilt_deg``, ``final_yaw_rate_rad_s``, ``max_yaw_rate_rad_s``,
     ``yaw_rate_growing``, ``final_heading_error_rad``,
-    ``tail_heading_error_rad`` (max over the tail), ``tail_heading_change_rad``,
+    ``tail_heading_error_rad`` (max over the tail), ``tail_heading_change_rad``, ``tail_s`` (its
+    length), ``tail_heading_growth_rad``,
     ``peak_rotor_speed_rad_s``, ``saturated_s``, the reference state's
     ``kill_position_error_m``, ``kill_tilt_deg``, ``kill_yaw_rate_rad_s``, and
     ``horizon_s`` (the time of the last sample: how long the verdict was
@@ -117,6 +125,13 @@ def metrics_from_accumulators(acc: np.ndarray, setpoint, period_s: float) -> dic
         "final_heading_error_rad": float(heading_error(last, setpoint)),
         "tail_heading_error_rad": float(acc[r.TAIL_MAX_HEADING_ERR]) if tail else None,
         "tail_heading_change_rad": abs(float(acc[r.PSI_UNWRAPPED] - acc[r.TAIL_PSI0])) if tail else None,
+        "tail_s": float(acc[r.TAIL_N] * period_s),
+        # how much farther from the setpoint's heading the tail ended than it began (< 0: converging)
+        "tail_heading_growth_rad": (
+            abs(float(acc[r.PSI_UNWRAPPED] - setpoint[3])) - abs(float(acc[r.TAIL_PSI0] - setpoint[3]))
+            if tail
+            else None
+        ),
         "peak_rotor_speed_rad_s": float(acc[r.PEAK_OMEGA]),
         "saturated_s": float(acc[r.SAT_SAMPLES] * period_s),
         "kill_position_error_m": kill_err,
@@ -144,6 +159,7 @@ def verdict_of(m: dict, end_reason: str) -> str:
         abs(m["final_yaw_rate_rad_s"]) <= YAW_RATE_HELD
         and m["tail_heading_error_rad"] <= HEADING_HELD
         and m["tail_heading_change_rad"] <= HEADING_SETTLED
+        and (m["tail_heading_growth_rad"] <= 0.0 or m["tail_heading_change_rad"] <= HEADING_DRIFT * m["tail_s"])
     ):
         return "recovered"
     return "yaw_sacrificed"
