@@ -60,6 +60,9 @@ def parse_rotor_set(text: str, n: int = 6) -> tuple[int, ...]:
     text = text.strip()
     if text.lower() in ("", "none"):
         return ()
+    if any(c in text for c in ":@"):  # the grammar of partial, stuck and sequential failures
+        raise UsageError(f"--fail {text!r}: this command takes total losses at one time (a set such as 1,3,5); "
+                         "partial, stuck and sequential failures are fly's and campaign's")  # fmt: skip
     out = []
     for item in text.split(","):
         item = item.strip()

@@ -100,6 +100,7 @@ def test_analyze_detail(capsys):
         (["--fail", "x"], "'x' is not a motor number"),
         (["--fail", "1,2,3,4,5,6,7"], "motor 7 does not exist"),
         (["--fail", "1,,3"], "empty motor number"),
+        (["--fail", "2:0.6"], "this command takes total losses at one time"),  # the analysis is of total losses
         (["--layout", "QQ"], "--layout"),
         (["--bogus"], "unrecognized arguments"),
     ],
