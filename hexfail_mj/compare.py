@@ -151,11 +151,15 @@ def _table(scenario: str, names, verdicts, metrics, records) -> str:
 def _main(argv) -> int:
     args, failed, names, configs, out = _parse(argv)
     from .analysis.classification import analyze_set
+    from .controllers import ControllerError
     from .results.flight_report import controller_label
     from .results.metrics import profile_json
     from .viz.compare_plot import plot_compare
 
-    records, metrics, verdicts = compare(configs)
+    try:
+        records, metrics, verdicts = compare(configs)
+    except ControllerError as e:  # a Python controller failed in flight: one line, nothing written
+        raise UsageError(f"--controllers {e}") from None
     suffix = "" if args.profile == "paper" else f"-{args.profile}"  # the two profiles' outputs side by side
     stem = f"{airframe_prefix(configs[0].airframe)}fail-{format_set(failed).replace(',', '-')}{suffix}"
     cfg0 = configs[0]
@@ -192,6 +196,8 @@ def _main(argv) -> int:
                     "horizon_s": m["horizon_s"],
                     "metrics": m,
                     "events": [{"t_s": t, "event": e, "detail": d} for t, e, d in rec.events],
+                    "controller_input": rec.controller_input,
+                    "clipped_commands": rec.clipped_commands,
                 }
                 for name, cfg, v, m, rec in zip(names, configs, verdicts, metrics, records, strict=True)
             ],

@@ -38,31 +38,77 @@ with the signature of :func:`~hexfail_mj.core.paper_controller.paper_command_at`
 
 Your own controller (Python)
 ----------------------------
-``fly --controller mypkg.mymodule:make`` (or ``FlightConfig(controller=...)``)
-imports ``make`` and calls it once per failure set the controller learns of,
-first the healthy one::
+``fly --controller mypkg.mymodule:make`` (or ``path/to/file.py:make``,
+``FlightConfig(controller=...)``, ``compare --controllers paper,file.py:make``,
+the Gymnasium environment as an agent's baseline) imports ``make`` once and flies
+it with every failure kind and detector. The full page, with an example: the
+manual's "Your own controller" (docs/controllers.md; examples/pd_controller.py)::
 
     def make(failed, airframe):
-        # failed: tuple of motor numbers 1..n (() at the start); airframe: the Airframe flown
+        # failed: a Report (below), () at the start; airframe: the Airframe flown
         # (airframe.n_rotors, .positions, .mixer(), .m, .omega_max, ...)
-        def command(x, setpoint, t_s):
-            # x: the paper state (12,) (NED position, Euler angles, body velocity, rates);
-            # setpoint: (4,) hover position NED [m] and heading [rad]; t_s: time [s]
-            return omega  # (n,) rotor speed commands [rad/s], clipped to [0, omega_max]
+        def command(x, setpoint, t_s):          # or command(x, setpoint, t_s, imu)
+            return omega  # (n,) rotor speed commands [rad/s]
         return command
 
-``command`` runs at the control rate; between its calls the same compiled
-plant, motors and metrics fly as for the built-in controllers, one control
-period at a time (:func:`hexfail_mj.core.loops.fly_span`). Cost, measured at
-1 kHz on this project's 2-core machine: about 7 us per control step for the
-span's entry and the call (a controller returning a constant flies at 10 us per
-step, the compiled paper controller at 2.8 us), plus the controller's own time
-(the numpy paper law of ``tests/user_controller.py``: 18 us per step in all).
-``tests/test_controllers.py`` flies that one from its file.
+``make(failed, airframe)`` -> ``command``
+    Called at t = 0 with the empty report, then again each time what the
+    flight's detector reports changes (``--detect oracle[:D]``: each failure D
+    after it happens; ``residual``: the residual detector's findings;
+    ``none``: never, so ``make`` is called once). ``failed`` is a
+    :class:`Report`: a tuple of the reported motor numbers 1..n (sorted,
+    cumulative: every motor reported so far), with ``.effectiveness`` (the
+    detector's estimated eta per motor: 0 a total loss, 0 < eta < 1 a partial
+    one, 1 a stuck motor), ``.kinds`` ("total", "partial", "stuck"),
+    ``.t_s`` (when the latest change was reported [s]; None at the start) and
+    ``.held_rad_s`` (a stuck motor's held speed [rad/s], else None). Never the
+    truth the detector has not found.
+``command(x, setpoint, t_s[, imu])`` -> omega (n,) [rad/s]
+    Called every control period (zero-order hold between calls). ``x`` (12,)
+    is the state the built-in controllers read: the estimator's under
+    ``--noise`` (:mod:`hexfail_mj.core.sensors`), the true state with
+    ``--noise none``; the paper's state, in order: position x_N, y_E, z_D of
+    the centre of mass, NED [m]; roll phi, pitch theta, yaw psi (3-2-1 Euler
+    angles of body FRD to NED, psi in [-pi, pi)) [rad]; velocity u, v, w in
+    body FRD [m/s]; body rates p, q, r, FRD [rad/s] (the gyro's under
+    ``--noise``). ``setpoint`` (4,): the position to hold, NED [m] (the hover,
+    or a landing's descent), and the heading [rad]. ``t_s``: flight time [s].
+    A ``command`` with a parameter named ``imu`` also gets the raw IMU sample
+    of that control step, (6,): gyro p, q, r [rad/s] and specific force
+    f_x, f_y, f_z [m/s^2] (the acceleration minus gravity, -9.81 on z in a
+    hover), body FRD; noisy under ``--noise``, exact otherwise. A controller
+    that detects failures itself flies ``--detect none`` and reads ``imu``.
+    The arrays are copies: keep them.
+Return
+    n finite rotor speeds [rad/s] for motors 1..n. Commands outside [0,
+    omega_max] are clipped, and counted: ``clipped_commands`` of the record and
+    of fly's JSON (control steps x rotors clipped). A command to a dead or stuck
+    motor is ignored by that motor.
+Errors
+    An exception in ``make`` or ``command``, or a return that is not a function
+    / n finite speeds: one line (:class:`ControllerError`) naming the user's
+    file and line, the flight time and the exception; ``fly`` and ``compare``
+    exit 2 and write nothing.
+
+Between the calls the same compiled plant, motors, sensors, estimator, detector
+and metrics fly as for the built-in controllers (:class:`hexfail_mj.sim.external.Spans`:
+:func:`hexfail_mj.core.loops.span_start`, then :func:`hexfail_mj.core.loops.run_span`
+for one control period). Cost, measured at 1 kHz on this project's 2-core machine:
+about 7 us per control step for the span's entry and the call (a controller
+returning a constant flies at 10 us per step, the compiled paper controller at
+2.8 us), plus the controller's own time (the numpy paper law of
+``tests/user_controller.py``: 18 us per step in all).
+
+For the code that flies one (a campaign's runs): :class:`hexfail_mj.sim.external.UserController`
+(the calls, checks and counts of one run), :func:`hexfail_mj.sim.replan.take_detection` and
+:func:`hexfail_mj.sim.reports.report_of` (the report from the core's detection data, where a
+run's loop stopped for a plan), ``runs.xhat`` / ``runs.x`` and ``runs.imu`` (what ``command``
+reads, after :func:`~hexfail_mj.core.loops.span_start`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import importlib.util
 import sys
@@ -74,6 +120,7 @@ from .allocators.px4 import AIRMODES, mix_matrix, rotor_effectiveness
 from .core.controllers import EXTERNAL, PX4
 from .core.paper_controller import PaperTables, paper_tables
 from .core.px4_mixer import Px4Tables
+from .sim.reports import Report
 
 __all__ = [
     "BUILTIN",
@@ -86,6 +133,7 @@ __all__ = [
     "load_controller",
     "is_builtin",
     "ControllerError",
+    "Report",
 ]
 
 #: The built-in controllers, by name.
@@ -95,7 +143,8 @@ PYTHON_BUILTIN = ("indi",)
 
 
 class ControllerError(ValueError):
-    """A controller name that is neither built in nor an importable ``module:function``."""
+    """A controller name that is neither built in nor an importable ``module:function``, or a Python
+    controller that failed in flight (the message, one line, names its file, line and flight time)."""
 
 
 def is_builtin(name: str) -> bool:
@@ -165,26 +214,50 @@ def controller_tables(name: str, controllers, p, airmode: int = 0, K_omega=None)
 
 
 def load_controller(spec: str):
-    """The factory ``make`` named by ``"package.module:make"`` or ``"path/to/file.py:make"``."""
-    if ":" not in spec:
+    """The factory ``make`` named by ``"package.module:make"`` or ``"path/to/file.py:make"``.
+
+    The module is imported once per process (its top-level code runs once): the result is cached by
+    the spec (a file by its resolved path). Raises :class:`ControllerError` (one line) otherwise."""
+    if not isinstance(spec, str) or ":" not in spec:
         raise ControllerError(f"{spec!r}: not a built-in controller ({', '.join(BUILTIN)}) nor module:function")
     mod_name, _, attr = spec.rpartition(":")
-    try:
-        if mod_name.endswith(".py"):
-            path = Path(mod_name)
-            if not path.is_file():
-                raise ControllerError(f"{spec!r}: file {mod_name!r} does not exist")
-            module_spec = importlib.util.spec_from_file_location(f"hexfail_user_{path.stem}", path)
-            module = importlib.util.module_from_spec(module_spec)
-            sys.modules[module_spec.name] = module
-            module_spec.loader.exec_module(module)
-        else:
-            module = importlib.import_module(mod_name)
-    except ControllerError:
-        raise
-    except Exception as e:  # noqa: BLE001 - a user's module may fail in any way; report it in one line
-        raise ControllerError(f"{spec!r}: cannot import {mod_name!r} ({type(e).__name__}: {e})") from None
+    if mod_name.endswith(".py"):
+        path = Path(mod_name)
+        if not path.is_file():
+            raise ControllerError(f"{spec!r}: file {mod_name!r} does not exist")
+        module = _load_file(str(path.resolve()), spec, mod_name)
+    else:
+        module = _load_module(mod_name, spec)
     make = getattr(module, attr, None)
     if not callable(make):
         raise ControllerError(f"{spec!r}: {mod_name!r} has no function {attr!r}")
     return make
+
+
+#: Controller files imported so far, by resolved path: each module runs once per process.
+_FILES: dict = {}
+
+
+def _load_file(path: str, spec: str, shown: str):
+    """The module of a controller file, executed once (a failed import is not kept: it raises)."""
+    if path in _FILES:
+        return _FILES[path]
+    name = f"hexfail_user_{Path(path).stem}_{hashlib.sha1(path.encode()).hexdigest()[:8]}"
+    try:
+        module_spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(module_spec)
+        sys.modules[name] = module
+        module_spec.loader.exec_module(module)
+    except Exception as e:  # noqa: BLE001 - a user's module may fail in any way; report it in one line
+        sys.modules.pop(name, None)
+        first = (str(e).strip().splitlines() or [""])[0]
+        raise ControllerError(f"{spec!r}: cannot import {shown!r} ({type(e).__name__}: {first})") from None
+    _FILES[path] = module
+    return module
+
+
+def _load_module(mod_name: str, spec: str):
+    try:
+        return importlib.import_module(mod_name)  # imported once: sys.modules
+    except Exception as e:  # noqa: BLE001 - a user's module may fail in any way; report it in one line
+        raise ControllerError(f"{spec!r}: cannot import {mod_name!r} ({type(e).__name__}: {e})") from None

@@ -16,11 +16,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .detector import detect
 from .jit import kernel
 from .landing import setpoint_now
 from .libmujoco import forward as _forward
 from .libmujoco import mj_step, mj_step1, mj_step2
 from .reduce import accumulate
+from .sensors import imu_sample, sense
 from .state import paper_state, rotation
 from .step import apply_events, control_step, end_reason, plant_step
 from .touchdown import landing_end
@@ -161,11 +163,32 @@ def run_span(i, m, d, split, k0, k1, n_steps, j, tab, pl, runs, me, rec, qpos, q
 
 @kernel(python=True)
 def span_start(k, pl, runs, qpos, qvel, ctrlrange, act, hover):
-    """Before a span that starts a control step k: apply run 0's events due at k, compute its paper
-    state into ``runs.x[0]`` and its setpoint into ``runs.sp[0]`` (the hover ``hover``, or a landing's
-    descent; what the control step will compute too); returns its configuration."""
+    """Before a span that starts a control step k (kind EXTERNAL: the command is Python's): the front
+    half of run 0's :func:`~.step.control_step`, so that Python reads what the controller reads.
+
+    Applies the events due at k; computes the paper state into ``runs.x[0]`` and the setpoint into
+    ``runs.sp[0]`` (the hover ``hover``, or a landing's descent); samples the IMU into ``runs.imu[0]``
+    (noisy, and the estimate into ``runs.xhat[0]``, with the sensor model on; the true rates and
+    specific force otherwise) and runs the residual detector when it is on, once per step: the control
+    step that follows at k takes neither sample again. Returns the configuration the controller is in,
+    or :data:`NEEDS_PLAN` when run 0 waits for a plan (an oracle's detection event, the residual
+    detector's finding): handle it, clear ``runs.plan_req[0]`` and call this again at the same k.
+    """
     apply_events(0, k, pl.spin, runs, ctrlrange, act)
-    rotation(qpos, runs.R[0])
-    paper_state(qpos, qvel, runs.R[0], runs.x[0])
+    if runs.plan_req[0]:
+        return NEEDS_PLAN
+    R, x, det = runs.R[0], runs.x[0], runs.det
+    rotation(qpos, R)
+    paper_state(qpos, qvel, R, x)
     setpoint_now(0, k, pl.dt, hover, runs)
+    if det.k_last[0] != k:  # this step's sample is not taken yet
+        if pl.sensors.on:
+            sense(0, k, pl.sensors, pl.every, pl.period, runs, qvel, R, x)
+        else:
+            imu_sample(0, k, pl.sensors, pl.period, runs, qvel, R)  # the true rates and specific force
+        if det.on[0] and detect(0, k, det, runs.imu[0], runs.omega_cmd[0], pl.period):
+            runs.plan_req[0] = 1
+        det.k_last[0] = k  # control_step at k: no second sample, no second detector update
+        if runs.plan_req[0]:
+            return NEEDS_PLAN
     return runs.config[0]

@@ -10,10 +10,15 @@ is the controller (kind EXTERNAL).
 Observation (float64)
     The paper's state error :math:`\Delta x` (12: position error in the
     heading frame [m], roll, pitch, heading error wrapped to [-pi, pi) [rad],
-    body velocity [m/s], body rates [rad/s]; as the paper's controller sees it)
-    and, with ``observe_failures`` (default), the detected failure mask (6: 1
-    for a motor the controller has been told is dead, ``detect_delay_s`` after
-    its kill).
+    body velocity [m/s], body rates [rad/s]; as the paper's controller sees it:
+    from the estimate under a sensor model, ``noise=``, else the true state)
+    and, with ``observe_failures`` (default), what the detector has reported
+    per motor (n: the loss 1 - eta of a motor reported lost or weakened, 1 for
+    one reported stuck, 0 otherwise; the oracle ``detect_delay_s`` after each
+    failure, the residual detector when it finds it, ``detect="none"`` never).
+    ``info`` carries what a :mod:`hexfail_mj.controllers` controller is given:
+    ``"x"`` (the state), ``"setpoint"``, ``"imu"`` (gyro, specific force, FRD)
+    and ``"report"`` (the :class:`~hexfail_mj.controllers.Report`).
 Action
     Six normalised rotor thrust commands u in [0, 1]: rotor i is commanded
     T_i = u_i b omega_max^2, i.e. Omega_i = omega_max sqrt(u_i) (clipped to [0, 1]).
@@ -24,8 +29,10 @@ Reward (per control step)
 Episode
     ``duration_s`` of flight (truncated at its end); terminated by ground
     contact, attitude lost or a MuJoCo divergence. Each episode draws its
-    failure set from ``fail`` (one ``--fail`` set such as ``"1,3,5"``, ``"none"``,
-    ``"all"`` for one set per symmetry class, or a list of them) and, with
+    failures from ``fail`` (a set such as ``"1,3,5"``, ``"none"``, ``"all"``
+    for one set per symmetry class, a failure specification of any kind as
+    :class:`~hexfail_mj.sim.flight.FlightConfig` takes it, ``"2:0.5"``,
+    ``"4:stuck"``, ``"1@2,3@4"``, or a list of them) and, with
     ``offset_scale`` > 0, a random start offset around Section 5.1's, from the
     generator seeded by ``reset(seed=...)``.
 Rendering
@@ -55,27 +62,41 @@ __all__ = ["HexFailEnv", "CRASH_PENALTY"]
 CRASH_PENALTY = -100.0
 
 
-def failure_sets(fail, airframe) -> list[tuple[int, ...]]:
-    """The failure sets of a spec for ``airframe``: one ``--fail`` string, ``"all"`` (one set per symmetry
-    class), or a list of them."""
+def failure_sets(fail, airframe) -> list:
+    """The failure draws of a spec for ``airframe``: each a set of motor numbers (total losses at
+    ``at_s``) or a failure specification string (partial, stuck, sequential). ``fail``: one item,
+    ``"all"`` (one set per symmetry class), or a list of them."""
     items = [fail] if isinstance(fail, str) else list(fail)
-    out: list[tuple[int, ...]] = []
+    out: list = []
     for item in items:
         if isinstance(item, str) and item.strip().lower() == "all":
             from ..analysis.campaign_sets import representatives
 
             sets = representatives(airframe)
+        elif isinstance(item, str) and any(c in item for c in ":@"):
+            from ..analysis.failures import FailureSpecError, parse_failures
+
+            try:
+                parse_failures(item, 0.0, airframe.n_rotors)
+            except FailureSpecError as e:
+                raise ValueError(f"fail={item!r}: {e}") from None
+            sets = [item.replace(" ", "")]
         else:
             try:
                 n = airframe.n_rotors
                 one = parse_rotor_set(item, n) if isinstance(item, str) else tuple(sorted(map(int, item)))
                 sets = [one]
             except UsageError as e:
-                raise ValueError(str(e)) from None
+                raise ValueError(str(e).replace("--fail ", "fail=", 1)) from None
         out += [s for s in sets if s not in out]
     if not out:
         raise ValueError("fail: give at least one failure set")
     return out
+
+
+def _failure_fields(draw) -> dict:
+    """FlightConfig fields of one draw: a set of motors, or a failure specification."""
+    return {"failures": draw} if isinstance(draw, str) else {"failed": draw}
 
 
 class HexFailEnv(gym.Env):
@@ -129,8 +150,9 @@ class HexFailEnv(gym.Env):
         self.offset_scale = float(offset_scale)
         self._base = dict(at_s=at_s, duration_s=duration_s, detect_delay_s=detect_delay_s,
                           control_rate_hz=control_rate_hz, **flight)  # fmt: skip
-        cfg = FlightConfig(failed=self.sets[0], **self._base)
-        cfg.validate()  # bad options fail here, not at the first reset
+        for draw in self.sets:  # bad options fail here, not at a reset
+            cfg = FlightConfig(**_failure_fields(draw), **self._base)
+            cfg.validate()
         n = cfg.airframe.n_rotors
         self.n = n
         size = 12 + (n if self.observe_failures else 0)
@@ -148,7 +170,7 @@ class HexFailEnv(gym.Env):
         x0 = np.array(PAPER_X0)
         if self.offset_scale > 0:
             x0 = x0 + self.offset_scale * OFFSET_SIGMA * self.np_random.standard_normal(12)
-        cfg = FlightConfig(failed=failed, x0=tuple(float(v) for v in x0), **self._base)
+        cfg = FlightConfig(**_failure_fields(failed), x0=tuple(float(v) for v in x0), **self._base)
         self._fs = prepare_flight(cfg, external=True)
         self._spans = Spans(self._fs)
         self._k = 0
@@ -205,31 +227,35 @@ class HexFailEnv(gym.Env):
         fs, spans = self._fs, self._spans
         tab = fs.tail[0]
         if not spans.reason and self._k <= fs.n_steps:
-            config = spans.start(self._k)  # the events due now, and the paper state
-        else:  # after the end: the last span left the final state in runs.x
-            config = int(fs.tail[2].config[0])
-        x, R = spans.x, fs.tail[2].R[0]
+            spans.start(self._k)  # the events due now, the state, the sensors, the detector
+        # after the end: the last span left the final state in runs.x
+        x, R = spans.state, fs.tail[2].R[0]
         sp = tab.setpoint
         dx = x.copy()
         ex, ey = x[0] - sp[0], x[1] - sp[1]
         if tab.heading:
-            h = math.hypot(R[0, 0], R[1, 0])
+            h = 0.0 if spans.estimate else math.hypot(R[0, 0], R[1, 0])  # the estimate's heading under noise
             c, s = (R[0, 0] / h, -R[1, 0] / h) if h > 0 else (math.cos(x[5]), math.sin(x[5]))
             ex, ey = c * ex + s * ey, c * ey - s * ex
         dx[0], dx[1], dx[2] = ex, ey, x[2] - sp[2]
         dx[5] = wrap_angle(x[5] - sp[3])
         if not self.observe_failures:
             return dx
-        mask = np.zeros(self.n)
-        if config != 0:
-            mask[list(fs.cfg.rotor_indices)] = 1.0
+        report, mask = spans.report(), np.zeros(self.n)
+        for m, eta, kind in zip(report, report.effectiveness, report.kinds, strict=True):
+            mask[m - 1] = 1.0 if kind == "stuck" else 1.0 - eta
         return np.concatenate([dx, mask])
 
     def _info(self) -> dict:
-        fs = self._fs
+        fs, spans = self._fs, self._spans
+        report = spans.report()
         return {
             "t_s": self._k * fs.cfg.timestep_s,
             "failed": fs.cfg.failed,
-            "detected": fs.cfg.failed if fs.tail[2].config[0] != 0 else (),
-            "end_reason": END_REASONS[self._spans.reason] if self._spans.reason else None,
+            "detected": tuple(report),
+            "report": report,
+            "x": spans.state.copy(),
+            "setpoint": spans.setpoint.copy(),
+            "imu": spans.imu.copy(),
+            "end_reason": END_REASONS[spans.reason] if spans.reason else None,
         }

@@ -320,11 +320,12 @@ class FlightConfig:
             )
         if not _finite(self.at_s) or self.at_s < 0:
             raise FlightConfigError("at_s", self.at_s, "must be a finite number >= 0")
-        if not self.simple_failures and self.controller != "paper":
+        if not self.simple_failures and self.controller == "px4":
             raise FlightConfigError(
                 "controller",
                 self.controller,
-                "partial, stuck and sequential losses, and the residual model, need the paper's re-plan: use 'paper'",
+                "partial, stuck and sequential losses, and the residual model, need a re-plan that PX4's "
+                "allocation has not: use 'paper', 'none' or a Python controller",
             )
         for f in self.failures:
             if f.t_s > last:
@@ -542,6 +543,14 @@ class FlightRecord:
     detections : tuple of dict
         What the controller learnt, in order: ``{"t_s", "motors",
         "effectiveness", "kinds", "delay_s"}`` (delay None: a false alarm).
+    clipped_commands : int or None
+        A Python controller's rotor commands outside [0, omega_max], clipped (control steps x
+        rotors); None for a compiled controller.
+    controller_input : {"estimate", "true state"}
+        What the controller read (a Python one: its ``x``): the estimator's state (a sensor model on)
+        or the true state.
+    controller_imu : bool or None
+        Whether a Python controller's command took the IMU sample (its parameter ``imu``).
     """
 
     config: FlightConfig
@@ -560,6 +569,9 @@ class FlightRecord:
     failures: tuple = ()
     detections: tuple = ()
     touchdown: np.ndarray | None = dataclasses.field(default=None, compare=False)
+    clipped_commands: int | None = None
+    controller_input: str = "true state"
+    controller_imu: bool | None = None
 
     def setpoint_at(self, t_s) -> np.ndarray:
         """The setpoint (NED, heading) the controller flew to at time(s) ``t_s``: the hover, or during
@@ -653,7 +665,8 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
             make = make_indi(1.0 / (cfg.steps_per_control * cfg.timestep_s))
         else:
             make = load_controller(cfg.controller)
-        j, reason, steps = fly_external(fs, make)
+        j, reason, steps, user = fly_external(fs, make)
+        fs.clipped_commands, fs.controller_imu = user.clipped, user.imu
     return finish_flight(fs, j, reason, steps, time.perf_counter() - t0)
 
 
@@ -676,11 +689,16 @@ class FlightSetup:
     planner: Planner | None = None
     plans: list = dataclasses.field(default_factory=list)
     detections: list = dataclasses.field(default_factory=list)
+    external: bool = False
+    reports: list = dataclasses.field(default_factory=list)
+    clipped_commands: int | None = None
+    controller_imu: bool | None = None
 
     @property
     def general(self) -> bool:
-        """The flight re-plans in the loop (partial, stuck or sequential failures, or the residual detector)."""
-        return not self.cfg.simple_failures
+        """The flight stops for each detection (partial, stuck or sequential failures, the residual
+        detector; every failure for a Python controller, which is told of it)."""
+        return not self.cfg.simple_failures or self.external
 
     def replan(self, k: int) -> None:
         """Plan run 0 at step k (the loop returned NEEDS_PLAN there): a new row of the tables in ``tail``."""
@@ -731,20 +749,23 @@ def prepare_flight(
     failures = cfg.failure_list
     kill_step = int(round(cfg.at_s / dt))
     switch_step = min(n_steps + 1, round((cfg.at_s + cfg.detect_delay_s) / dt))  # after the end: never
-    if not switches(cfg.controller) or cfg.detect == "none":
+    detect = cfg.detect if switches(cfg.controller) else "none"  # 'none' never learns of a failure
+    if detect == "none":
         switch_step = n_steps + 1
-    # Total losses at one time, learnt by the oracle (or never): the failure configuration is known in
-    # advance (a SWITCH event to row 1; every controller). Otherwise the loop stops for each plan.
-    general = not cfg.simple_failures
+    # Total losses at one time, learnt by the oracle (or never), for a compiled controller: the failure
+    # configuration is known in advance (a SWITCH event to row 1). Otherwise the loop stops for each
+    # detection: a plan (the paper's controller), a report (a Python one, kind EXTERNAL).
+    external = external or not is_builtin(cfg.controller)
+    general = not cfg.simple_failures or external
     if general:
-        events = core_events(failures, dt, n_steps, cfg.detect, cfg.detect_delay_s)
+        events = core_events(failures, dt, n_steps, detect, cfg.detect_delay_s)
         configs, failure = [healthy], healthy
     else:
         failure = healthy if not cfg.failed else planner.controller(cfg.rotor_indices, np.ones(n), {})
         events, configs = failure_events(cfg.rotor_indices, kill_step, switch_step), [healthy, failure]
     land_step = int(round(cfg.land_start_s / dt)) if cfg.land else None
     env = Environment(land_step, cfg.descent_rate_m_s, cfg.wind_ned_m_s, cfg.turbulence, cfg.seed)
-    spec = RunSpec(events, cfg.disturbance_torque_nm, cfg.detect == "residual", env, cfg.reference_s)
+    spec = RunSpec(events, cfg.disturbance_torque_nm, detect == "residual", env, cfg.reference_s)
     pl, runs, me = core_inputs(p, dt, every, healthy.omega_r_bar**2, [spec], setpoint, cfg.duration_s,
                                cfg.altitude_m, cfg.noise, cfg.ground_effect)  # fmt: skip
     S = n_steps // cfg.steps_per_record + 2
@@ -761,7 +782,7 @@ def prepare_flight(
         rotor_ids(model, n), data.sensordata, contact_sensors(model),
     )  # fmt: skip
     return FlightSetup(cfg, model, data, cfg.integrator == "euler", n_steps, kill_step, switch_step, setpoint,
-                       failure, tail, failures, planner)  # fmt: skip
+                       failure, tail, failures, planner, external=external)  # fmt: skip
 
 
 def finish_flight(fs: FlightSetup, j: int, reason: int, steps: int, loop_wall_s: float = 0.0) -> FlightRecord:
@@ -794,6 +815,10 @@ def finish_flight(fs: FlightSetup, j: int, reason: int, steps: int, loop_wall_s:
                 events.append((k_f * dt, "kill", ",".join(_item(f) for f in fs.failures if f.t_s == t_f)))
         for k_plan, c in fs.plans:
             events.append((k_plan * dt, "switch", f"{c.trim.yaw} trim, {c.allocation.kind}"))
+        for k_told, report in fs.reports:  # a Python controller told of the detector's report
+            told = ",".join(f"{m}:{k if k != 'partial' else f'{e:.3g}'}"
+                            for m, e, k in zip(report, report.effectiveness, report.kinds, strict=True))  # fmt: skip
+            events.append((k_told * dt, "switch", f"{cfg.controller} told of motor(s) {told or 'none'}"))
         events.sort(key=lambda e: e[0])
         if fs.plans:
             failure = fs.plans[-1][1]
@@ -822,6 +847,9 @@ def finish_flight(fs: FlightSetup, j: int, reason: int, steps: int, loop_wall_s:
         failures=fs.failures,
         detections=tuple(fs.detections),
         touchdown=runs.td[0].copy() if cfg.land else None,
+        clipped_commands=fs.clipped_commands,
+        controller_input="estimate" if fs.tail[1].sensors.on else "true state",
+        controller_imu=fs.controller_imu,
     )
 
 

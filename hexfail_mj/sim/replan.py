@@ -18,7 +18,7 @@ from ..analysis.failures import Failure
 from ..core.paper_controller import PaperTables
 from ..core.step import DEGRADE, DETECT, KILL, STUCK
 
-__all__ = ["core_events", "Planner", "append_row", "failure_list"]
+__all__ = ["core_events", "Planner", "append_row", "failure_list", "take_detection"]
 
 
 def core_events(failures, dt: float, n_steps: int, detect: str, delay_s: float) -> list[tuple]:
@@ -76,50 +76,65 @@ class Planner:
 
     def plan(self, i: int, k: int, runs, tab: PaperTables, failures, detect: str, delay_s: float):
         """Plan run i at step k; returns (tables, controller, detection) with the run switched to the
-        new row and its request cleared. ``detection``: {"t_s", "motors", "effectiveness", "delay_s"}
-        for the motors newly reported (delay None for a motor that had not failed: a false alarm)."""
-        n = runs.eff.shape[1]
-        t = k * self.dt
-        truth = {f.index: f for f in failures}
-        det = runs.det
-        if detect == "oracle":
-            delay = int(round(delay_s / self.dt))
-            known = [f for f in failures if int(round(f.t_s / self.dt)) + delay <= k]
-            new = [f.index for f in known if det.eta_hat[i, f.index] == 1.0]  # not learnt of before
-            eta = np.ones(n)
-            stuck: dict[int, float] = {}
-            for f in known:
-                if f.kind == "stuck":
-                    stuck[f.index] = float(runs.hold[i, f.index]) ** 2
-                else:
-                    eta[f.index] = f.effectiveness
-            det.eta_hat[i] = eta
-            for s in stuck:
-                det.eta_hat[i, s] = -1.0  # known stuck (not commanded)
-        else:  # the residual detector's finding
-            mask = int(det.found[i])
-            new = [j for j in range(n) if mask >> j & 1]
-            det.eta_hat[i, new] = det.found_eta[i, new]
-            det.found[i] = 0
-            eta = np.clip(det.eta_hat[i], 0.0, 1.0)
-            stuck = {}
-        det.r[i] = 0.0
-        det.cand[i], det.count[i] = -1, 0
-        det.wR_prev[i] = float(det.spin @ (det.wm[i] * (det.eta_hat[i] > 0)))  # no counter-torque step
-        failed = sorted(set(np.flatnonzero(eta == 0.0).tolist()) | set(stuck))
-        c = self.controller(failed, np.where(np.isin(np.arange(n), failed), 1.0, eta), stuck)
+        new row and its request cleared. ``detection``: see :func:`take_detection`."""
+        failed, eta, stuck, detection = take_detection(i, k, runs, failures, detect, delay_s, self.dt)
+        c = self.controller(failed, eta, stuck)
         tab = append_row(tab, c)
         runs.config[i] = tab.RaM.shape[0] - 1
-        runs.plan_req[i] = 0
-        detection = {
-            "t_s": round(t, 9),
-            "motors": [m + 1 for m in new],
-            "effectiveness": [float(det.eta_hat[i, m]) if det.eta_hat[i, m] >= 0 else 1.0 for m in new],
-            "kinds": ["stuck" if det.eta_hat[i, m] < 0 else _kind(det.eta_hat[i, m]) for m in new],
-        }
-        delays = [t - truth[m].t_s for m in new if m in truth and truth[m].t_s <= t + 1e-12]
-        detection["delay_s"] = round(max(delays), 9) if delays else None  # None: a false alarm
         return tab, c, detection
+
+
+def take_detection(i: int, k: int, runs, failures, detect: str, delay_s: float, dt: float):
+    """What run i's detector reports at step k, where its loop stopped for a plan (``runs.plan_req[i]``).
+
+    Updates the core's belief ``runs.det.eta_hat[i]`` (the effectiveness per motor, -1 for a motor
+    known stuck; the oracle: the true failures due by k, ``delay_s`` after each; the residual
+    detector: its finding ``found_eta``), resets the residual filter and clears the request; the
+    caller re-plans its controller (:class:`Planner`) or reports to a Python one
+    (:func:`hexfail_mj.sim.reports.report_of`). Returns (failed, eta, stuck, detection): the 0-based
+    rotors believed lost or stuck, the effectiveness (n,) to plan for (1 for those), {rotor: squared
+    held speed} of the stuck ones, and ``{"t_s", "motors", "effectiveness", "kinds", "delay_s"}`` of
+    the motors newly reported (delay None for a motor that had not failed: a false alarm).
+    """
+    n = runs.eff.shape[1]
+    t = k * dt
+    truth = {f.index: f for f in failures}
+    det = runs.det
+    if detect == "oracle":
+        delay = int(round(delay_s / dt))
+        known = [f for f in failures if int(round(f.t_s / dt)) + delay <= k]
+        new = [f.index for f in known if det.eta_hat[i, f.index] == 1.0]  # not learnt of before
+        eta = np.ones(n)
+        stuck: dict[int, float] = {}
+        for f in known:
+            if f.kind == "stuck":
+                stuck[f.index] = float(runs.hold[i, f.index]) ** 2
+            else:
+                eta[f.index] = f.effectiveness
+        det.eta_hat[i] = eta
+        for s in stuck:
+            det.eta_hat[i, s] = -1.0  # known stuck (not commanded)
+    else:  # the residual detector's finding
+        mask = int(det.found[i])
+        new = [j for j in range(n) if mask >> j & 1]
+        det.eta_hat[i, new] = det.found_eta[i, new]
+        det.found[i] = 0
+        eta = np.clip(det.eta_hat[i], 0.0, 1.0)
+        stuck = {}
+    det.r[i] = 0.0
+    det.cand[i], det.count[i] = -1, 0
+    det.wR_prev[i] = float(det.spin @ (det.wm[i] * (det.eta_hat[i] > 0)))  # no counter-torque step
+    runs.plan_req[i] = 0
+    failed = sorted(set(np.flatnonzero(eta == 0.0).tolist()) | set(stuck))
+    detection = {
+        "t_s": round(t, 9),
+        "motors": [m + 1 for m in new],
+        "effectiveness": [float(det.eta_hat[i, m]) if det.eta_hat[i, m] >= 0 else 1.0 for m in new],
+        "kinds": ["stuck" if det.eta_hat[i, m] < 0 else _kind(det.eta_hat[i, m]) for m in new],
+    }
+    delays = [t - truth[m].t_s for m in new if m in truth and truth[m].t_s <= t + 1e-12]
+    detection["delay_s"] = round(max(delays), 9) if delays else None  # None: a false alarm
+    return failed, np.where(np.isin(np.arange(n), failed), 1.0, eta), stuck, detection
 
 
 def _kind(eta: float) -> str:
