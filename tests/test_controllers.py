@@ -87,7 +87,8 @@ def test_fly_cli_controllers(tmp_path, capsys):
         (["--controller", "px4", "--px4-airmode", "3"], "--px4-airmode 3: must be 0, 1 or 2 (PX4's MC_AIRMODE)"),
         (["--controller", "no_such_module_x:make"], "--controller 'no_such_module_x:make': cannot import"),
         (["--controller", f"{USER}:nothing"], f"--controller '{USER}:nothing': '{USER}' has no function 'nothing'"),
-        (["--controller", f"{USER}:broken"], "--controller a controller must return 6 finite rotor speeds"),
+        (["--controller", f"{USER}:broken"], f"--controller '{USER}:broken': command returned an array of shape (3,), "
+                                             "expected 6 rotor speeds"),
     ],
 )
 def test_fly_cli_bad_controller(argv, message, capsys, tmp_path, monkeypatch):

@@ -386,14 +386,15 @@ def test_detect_delay_is_the_oracles_delay(capsys):
 
 
 def test_other_controllers_fly_only_simultaneous_total_losses(tmp_path, capsys):
-    """PX4's allocation and 'none' have no re-plan for a partial, stuck or sequential loss or for the residual
-    detector: refused in one line; a total loss under PX4 reports the oracle's detection as the paper's does."""
+    """PX4's allocation has no re-plan for a partial, stuck or sequential loss or for the residual
+    detector: refused in one line ('none' flies them, told of nothing; a Python controller is told:
+    tests/test_user_controller.py); a total loss under PX4 reports the oracle's detection as the paper's does."""
     from hexfail_mj import campaign
 
     assert main(["--controller", "px4", "--fail", "2:0.6", "--no-video"]) == 2
-    assert "--controller px4: partial, stuck and sequential losses, and the residual model, need the paper's" in (
-        capsys.readouterr().err
-    )
+    err = capsys.readouterr().err
+    assert "--controller px4: partial, stuck and sequential losses, and the residual model, need a re-plan that " \
+           "PX4's allocation has not: use 'paper', 'none' or your own in Python (module:function)" in err
     assert campaign.main(["--fail", "1", "--controller", "px4", "--detect", "residual", "--out", str(tmp_path)]) == 2
     assert "--controller px4: partial, stuck and sequential losses and --detect residual" in capsys.readouterr().err
     rec = fly(FlightConfig(failed=(1,), duration_s=3.0, controller="px4", detect_delay_s=0.02))

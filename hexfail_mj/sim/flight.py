@@ -325,7 +325,7 @@ class FlightConfig:
                 "controller",
                 self.controller,
                 "partial, stuck and sequential losses, and the residual model, need a re-plan that PX4's "
-                "allocation has not: use 'paper', 'none' or a Python controller",
+                "allocation has not: use 'paper', 'none' or your own in Python (module:function)",
             )
         for f in self.failures:
             if f.t_s > last:
