@@ -115,11 +115,13 @@ class Spans:
         [m/s^2], body FRD."""
         return self.runs.imu[0]
 
-    def command(self, omega) -> None:
-        """Rotor speed commands [rad/s] for the control step to come (kind EXTERNAL)."""
-        omega = np.asarray(omega, dtype=float)
-        if omega.shape != (self.n,) or not np.isfinite(omega).all():
-            raise ControllerError(f"a controller must return {self.n} finite rotor speeds [rad/s], got {omega!r}")
+    def command(self, omega, checked: bool = False) -> None:
+        """Rotor speed commands [rad/s] for the control step to come (kind EXTERNAL); ``checked``: omega is
+        already n finite floats (:meth:`UserController.command`)."""
+        if not checked:
+            omega = np.asarray(omega, dtype=float)
+            if omega.shape != (self.n,) or not np.isfinite(omega).all():
+                raise ControllerError(f"a controller must return {self.n} finite rotor speeds [rad/s], got {omega!r}")
         self._command(omega, self.runs.wr[0])
 
     def advance(self, k0: int, k1: int) -> int:
@@ -231,11 +233,12 @@ class UserController:
             got = _short(out) if omega is None else f"an array of shape {omega.shape}"
             raise self._fail(f"command returned {got}, expected {n} rotor speeds [rad/s] (shape ({n},))", t_s,
                              self.fn)  # fmt: skip
-        bad = np.flatnonzero(~np.isfinite(omega))
-        if bad.size:
-            raise self._fail(f"command returned {omega[bad[0]]} for motor {bad[0] + 1}, expected {n} finite "
-                             "rotor speeds [rad/s]", t_s, self.fn)  # fmt: skip
-        self.clipped += int(np.count_nonzero((omega < 0.0) | (omega > self.omega_max)))
+        if not (omega.min() >= 0.0 and omega.max() <= self.omega_max):  # NaN fails both: one check per step
+            bad = np.flatnonzero(~np.isfinite(omega))
+            if bad.size:
+                raise self._fail(f"command returned {omega[bad[0]]} for motor {bad[0] + 1}, expected {n} finite "
+                                 "rotor speeds [rad/s]", t_s, self.fn)  # fmt: skip
+            self.clipped += int(np.count_nonzero((omega < 0.0) | (omega > self.omega_max)))
         return omega
 
 
@@ -269,7 +272,7 @@ def fly_external(fs, make, spec: str | None = None):
             fs.reports.append((k, report))
             user.configure(report, t)
         omega = user.command(spans.state.copy(), spans.setpoint.copy(), t, spans.imu.copy() if user.imu else None)
-        spans.command(omega)
+        spans.command(omega, checked=True)
         if spans.advance(k, min(k + every, fs.n_steps + 1)):
             break
     return spans.j, spans.reason, spans.steps, user
