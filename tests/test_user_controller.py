@@ -38,8 +38,9 @@ def _line(text: str) -> int:
 def _pair(**kw):
     """The compiled paper controller and the user's numpy paper law on the same flight."""
     CALLS["make"].clear()
-    ref = fly(FlightConfig(**BASE, **kw))
-    rec = fly(FlightConfig(controller=_user(), **BASE, **kw))
+    kw = {**BASE, **kw}
+    ref = fly(FlightConfig(**kw))
+    rec = fly(FlightConfig(controller=_user(), **kw))
     return ref, rec, list(CALLS["make"])
 
 
@@ -250,3 +251,26 @@ def test_env_errors_are_worded_for_the_api():
         HexFailEnv(fail="1,9")
     with pytest.raises(ValueError, match=r"^fail='2:1.5': "):
         HexFailEnv(fail="2:1.5")
+
+
+@pytest.mark.parametrize("fail, noise", [("1", DEFAULT), ("2:0.4", None)])
+def test_paper_law_with_the_residual_detector_under_noise_and_for_a_partial_failure(fail, noise):
+    """The residual detector's reports: motor 1 lost under --noise default (found from the noisy IMU; a
+    partial loss is not found under this noise within the flight), motor 2 at 40 % without noise. The
+    user's paper law, given the estimate and those reports, flies the compiled paper controller's flight to
+    round-off, and is told what the detector found (for the partial loss its estimated eta, not the true 0.4)."""
+    ref, rec, makes = _pair(failures=fail, detect="residual", noise=noise, duration_s=1.0)
+    np.testing.assert_allclose(rec.x, ref.x, atol=1e-8)
+    assert len(rec.detections) == len(ref.detections) == 1 and len(makes) == 2
+    mine, theirs = rec.detections[0], ref.detections[0]
+    assert {k: v for k, v in mine.items() if k != "effectiveness"} == {k: v for k, v in theirs.items()
+                                                                       if k != "effectiveness"}  # fmt: skip
+    np.testing.assert_allclose(mine["effectiveness"], theirs["effectiveness"], rtol=1e-12)
+    found = rec.detections[0]
+    assert makes[1] == tuple(found["motors"]) == (int(fail[0]),)
+    assert makes[1].effectiveness == tuple(found["effectiveness"]) and makes[1].t_s == found["t_s"] > 0.3
+    if noise is None:
+        assert makes[1].kinds == ("partial",) and makes[1].effectiveness[0] != 0.4
+        assert makes[1].effectiveness[0] == pytest.approx(0.4, abs=0.1)
+    else:
+        assert makes[1].kinds == ("total",) and rec.controller_input == "estimate"
