@@ -385,16 +385,27 @@ def test_detect_delay_is_the_oracles_delay(capsys):
     assert [(d["t_s"], d["delay_s"]) for d in outs[0]["detections"]] == [(2.05, 0.05)]
 
 
-def test_other_controllers_fly_only_simultaneous_total_losses(tmp_path, capsys):
-    """PX4's allocation has no re-plan for a partial, stuck or sequential loss or for the residual
-    detector: refused in one line ('none' flies them, told of nothing; a Python controller is told:
-    tests/test_user_controller.py); a total loss under PX4 reports the oracle's detection as the paper's does."""
+def test_px4_replans_at_each_detection_and_the_campaign_refuses_it(tmp_path, capsys):
+    """fly's PX4 allocation re-plans at each detection without the motors believed lost (CA_FAILURE_MODE = 1
+    generalised): a sequential loss flies the simultaneous one's flight until the second failure, then the
+    allocation without both; a partial loss, which PX4's allocation has no model of, keeps the healthy
+    allocation (the flight never told of it). The campaign (no PX4 re-plan in its batch) still refuses them;
+    a total loss under PX4 reports the oracle's detection as the paper's does."""
     from hexfail_mj import campaign
 
-    assert main(["--controller", "px4", "--fail", "2:0.6", "--no-video"]) == 2
-    err = capsys.readouterr().err
-    assert "--controller px4: partial, stuck and sequential losses, and the residual model, need a re-plan that " \
-           "PX4's allocation has not: use 'paper', 'none' or your own in Python (module:function)" in err
+    seq = fly(FlightConfig(controller="px4", failures="1@0.3,3@0.5", duration_s=0.8))
+    one = fly(FlightConfig(controller="px4", failed=(1,), at_s=0.3, duration_s=0.8))
+    assert [(d["t_s"], d["motors"]) for d in seq.detections] == [(0.3, [1]), (0.5, [3])]
+    assert [e[2] for e in seq.events if e[1] == "switch"] == [
+        "PX4 allocation without motor(s) 1", "PX4 allocation without motor(s) 1,3"
+    ]
+    k = int(np.searchsorted(seq.t_s, 0.5))
+    np.testing.assert_array_equal(seq.x[: k + 1], one.x[: k + 1])
+    assert seq.omega_cmd[-1, [0, 2]].max() == 0.0 and one.omega_cmd[-1, 2] > 100.0  # motor 3 no longer commanded
+    partial = fly(FlightConfig(controller="px4", failures="2:0.6", at_s=0.3, duration_s=0.8))
+    untold = fly(FlightConfig(controller="px4", failures="2:0.6", at_s=0.3, duration_s=0.8, detect="none"))
+    assert partial.detections[0]["kinds"] == ["partial"] and untold.detections == ()
+    np.testing.assert_array_equal(partial.x, untold.x)
     assert campaign.main(["--fail", "1", "--controller", "px4", "--detect", "residual", "--out", str(tmp_path)]) == 2
     assert "--controller px4: partial, stuck and sequential losses and --detect residual" in capsys.readouterr().err
     rec = fly(FlightConfig(failed=(1,), duration_s=3.0, controller="px4", detect_delay_s=0.02))

@@ -13,7 +13,7 @@ from hexfail_mj.controllers import Report, load_controller
 from hexfail_mj.env.hexfail import HexFailEnv
 from hexfail_mj.fly import main as fly_main
 from hexfail_mj.results.metrics import flight_metrics
-from hexfail_mj.sim.flight import FlightConfig, FlightConfigError, fly
+from hexfail_mj.sim.flight import FlightConfig, fly
 from hexfail_mj.sim.noise import DEFAULT
 
 HERE = Path(__file__).parent
@@ -176,11 +176,6 @@ def test_the_module_is_imported_once(tmp_path, capsys):
     assert load_controller(f"{src}:other") is load_controller(f"{src}:make")
     assert (tmp_path / "counted.count").read_text() == "x"
     capsys.readouterr()
-
-
-def test_px4_still_refuses_what_it_cannot_replan():
-    with pytest.raises(FlightConfigError, match="PX4's allocation has not"):
-        FlightConfig(controller="px4", failures="2:0.5").validate()
 
 
 def test_none_flies_partial_failures_without_learning():

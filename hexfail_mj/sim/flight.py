@@ -43,7 +43,16 @@ from ..analysis.failures import Failure, FailureSpecError, parse_detector, parse
 from ..analysis.lqr import design_lqr
 from ..analysis.motors import motor_numbers, rotor_indices
 from ..analysis.sampling import sampled_spectral_radius, slowest_stable_rate
-from ..controllers import AIRMODES, BUILTIN, PYTHON_BUILTIN, controller_tables, is_builtin, load_controller, switches
+from ..controllers import (
+    AIRMODES,
+    BUILTIN,
+    PYTHON_BUILTIN,
+    controller_tables,
+    is_builtin,
+    load_controller,
+    px4_tables,
+    switches,
+)
 from ..core.jit import announce_compile
 from ..core.libmujoco import timers_off
 from ..core.loops import NEEDS_PLAN, Record, fly_loop, fly_span, run_span
@@ -320,13 +329,6 @@ class FlightConfig:
             )
         if not _finite(self.at_s) or self.at_s < 0:
             raise FlightConfigError("at_s", self.at_s, "must be a finite number >= 0")
-        if not self.simple_failures and self.controller == "px4":
-            raise FlightConfigError(
-                "controller",
-                self.controller,
-                "partial, stuck and sequential losses, and the residual model, need a re-plan that PX4's "
-                "allocation has not: use 'paper', 'none' or your own in Python (module:function)",
-            )
         for f in self.failures:
             if f.t_s > last:
                 raise FlightConfigError(
@@ -704,6 +706,9 @@ class FlightSetup:
         """Plan run 0 at step k (the loop returned NEEDS_PLAN there): a new row of the tables in ``tail``."""
         cfg, runs = self.cfg, self.tail[2]
         tab, c, found = self.planner.plan(0, k, runs, self.tail[0], self.failures, cfg.detect, cfg.detect_delay_s)
+        if cfg.controller == "px4":  # PX4's allocation without the motors believed lost or stuck (a new row)
+            mix = px4_tables([c.trim.failed], cfg.airframe, cfg.px4_airmode).mix
+            tab = tab._replace(px4=tab.px4._replace(mix=np.ascontiguousarray(np.concatenate([tab.px4.mix, mix]))))
         self.tail = (tab,) + self.tail[1:]
         self.plans.append((k, c))
         self.detections.append(found)
@@ -814,7 +819,10 @@ def finish_flight(fs: FlightSetup, j: int, reason: int, steps: int, loop_wall_s:
             if k_f <= steps:
                 events.append((k_f * dt, "kill", ",".join(_item(f) for f in fs.failures if f.t_s == t_f)))
         for k_plan, c in fs.plans:
-            events.append((k_plan * dt, "switch", f"{c.trim.yaw} trim, {c.allocation.kind}"))
+            text = f"{c.trim.yaw} trim, {c.allocation.kind}"
+            if cfg.controller == "px4":
+                text = f"PX4 allocation without motor(s) {','.join(str(i + 1) for i in c.trim.failed) or 'none'}"
+            events.append((k_plan * dt, "switch", text))
         for k_told, report in fs.reports:  # a Python controller told of the detector's report
             told = ",".join(f"{m}:{k if k != 'partial' else f'{e:.3g}'}"
                             for m, e, k in zip(report, report.effectiveness, report.kinds, strict=True))  # fmt: skip
