@@ -269,3 +269,18 @@ def test_paper_law_with_the_residual_detector_under_noise_and_for_a_partial_fail
         assert makes[1].effectiveness[0] == pytest.approx(0.4, abs=0.1)
     else:
         assert makes[1].kinds == ("total",) and rec.controller_input == "estimate"
+
+
+def test_report_is_a_tuple_of_motor_numbers_with_the_estimates():
+    """A Report compares, iterates and tests membership as the tuple of motor numbers that make used to get;
+    its estimates travel with it, through pickling too (a campaign's worker processes)."""
+    import pickle
+
+    r = Report((2, 4), (0.5, 1.0), ("partial", "stuck"), 1.25, (None, 812.0))
+    assert r == (2, 4) and 4 in r and len(r) == 2 and tuple(m - 1 for m in r) == (1, 3)
+    back = pickle.loads(pickle.dumps(r))
+    assert (back, back.effectiveness, back.kinds, back.t_s, back.held_rad_s) == (
+        (2, 4), (0.5, 1.0), ("partial", "stuck"), 1.25, (None, 812.0))
+    assert Report() == () and Report().t_s is None and Report((1,)).kinds == ("total",)
+    with pytest.raises(ValueError, match="kinds are total, partial, stuck"):
+        Report((1,), (0.5,), ("weak",))

@@ -165,7 +165,8 @@ class FlightConfig:
         Not in the paper; 0 by default, drawn per run by campaigns.
     controller : str
         ``"paper"`` (default), ``"px4"``, ``"none"`` or ``"module:function"``,
-        a Python controller of your own (:mod:`hexfail_mj.controllers`).
+        a Python controller of your own (:mod:`hexfail_mj.controllers`: it reads the estimate under
+        ``noise``, and is told what ``detect`` reports, for every failure kind).
     px4_airmode : int
         PX4's MC_AIRMODE (0, 1, 2) for ``controller="px4"``.
     land : bool
@@ -270,8 +271,9 @@ class FlightConfig:
 
     @property
     def simple_failures(self) -> bool:
-        """Total losses at one time, learnt by the oracle or never: what every controller flies (the
-        failure configuration known in advance). Anything else re-plans the paper's controller in the loop."""
+        """Total losses at one time, learnt by the oracle or never: a compiled controller flies them with
+        the failure configuration known in advance. Anything else stops the loop at each detection: a
+        re-plan (paper, px4) or a report to a Python controller (which is told of every failure so)."""
         fails = self.failure_list
         return self.detect != "residual" and all(f.kind == "total" and f.t_s == self.at_s for f in fails)
 
