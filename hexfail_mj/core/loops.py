@@ -27,7 +27,7 @@ from .state import paper_state, rotation
 from .step import apply_events, control_step, end_reason, plant_step
 from .touchdown import landing_end
 
-__all__ = ["Measure", "Record", "fly_loop", "fly_span", "run_span", "span_start", "NEEDS_PLAN"]
+__all__ = ["Measure", "Record", "fly_loop", "fly_span", "run_span", "span_start", "control_start", "NEEDS_PLAN"]
 
 #: fly_span's reason when it stops for Python to plan a configuration (see control_step).
 NEEDS_PLAN = -1
@@ -161,34 +161,41 @@ def run_span(i, m, d, split, k0, k1, n_steps, j, tab, pl, runs, me, rec, qpos, q
     return j, 0, k1
 
 
-@kernel(python=True)
-def span_start(k, pl, runs, qpos, qvel, ctrlrange, act, hover):
-    """Before a span that starts a control step k (kind EXTERNAL: the command is Python's): the front
-    half of run 0's :func:`~.step.control_step`, so that Python reads what the controller reads.
+@kernel
+def control_start(i, k, pl, runs, qpos, qvel, ctrlrange, act, hover):
+    """The front half of run i's :func:`~.step.control_step` at control step k, for a command computed
+    outside the compiled loop (kind EXTERNAL): what that command reads.
 
-    Applies the events due at k; computes the paper state into ``runs.x[0]`` and the setpoint into
-    ``runs.sp[0]`` (the hover ``hover``, or a landing's descent); samples the IMU into ``runs.imu[0]``
-    (noisy, and the estimate into ``runs.xhat[0]``, with the sensor model on; the true rates and
+    Applies the events due at k; computes the paper state into ``runs.x[i]`` and the setpoint into
+    ``runs.sp[i]`` (the hover ``hover``, or a landing's descent); samples the IMU into ``runs.imu[i]``
+    (noisy, and the estimate into ``runs.xhat[i]``, with the sensor model on; the true rates and
     specific force otherwise) and runs the residual detector when it is on, once per step: the control
     step that follows at k takes neither sample again. Returns the configuration the controller is in,
-    or :data:`NEEDS_PLAN` when run 0 waits for a plan (an oracle's detection event, the residual
-    detector's finding): handle it, clear ``runs.plan_req[0]`` and call this again at the same k.
+    or :data:`NEEDS_PLAN` when run i waits for a plan (an oracle's detection event, the residual
+    detector's finding): handle it, clear ``runs.plan_req[i]`` and call this again at the same k.
+    qpos, qvel, ctrlrange: run i's MuJoCo arrays.
     """
-    apply_events(0, k, pl.spin, runs, ctrlrange, act)
-    if runs.plan_req[0]:
+    apply_events(i, k, pl.spin, runs, ctrlrange, act)
+    if runs.plan_req[i]:
         return NEEDS_PLAN
-    R, x, det = runs.R[0], runs.x[0], runs.det
+    R, x, det = runs.R[i], runs.x[i], runs.det
     rotation(qpos, R)
     paper_state(qpos, qvel, R, x)
-    setpoint_now(0, k, pl.dt, hover, runs)
-    if det.k_last[0] != k:  # this step's sample is not taken yet
+    setpoint_now(i, k, pl.dt, hover, runs)
+    if det.k_last[i] != k:  # this step's sample is not taken yet
         if pl.sensors.on:
-            sense(0, k, pl.sensors, pl.every, pl.period, runs, qvel, R, x)
+            sense(i, k, pl.sensors, pl.every, pl.period, runs, qvel, R, x)
         else:
-            imu_sample(0, k, pl.sensors, pl.period, runs, qvel, R)  # the true rates and specific force
-        if det.on[0] and detect(0, k, det, runs.imu[0], runs.omega_cmd[0], pl.period):
-            runs.plan_req[0] = 1
-        det.k_last[0] = k  # control_step at k: no second sample, no second detector update
-        if runs.plan_req[0]:
+            imu_sample(i, k, pl.sensors, pl.period, runs, qvel, R)  # the true rates and specific force
+        if det.on[i] and detect(i, k, det, runs.imu[i], runs.omega_cmd[i], pl.period):
+            runs.plan_req[i] = 1
+        det.k_last[i] = k  # control_step at k: no second sample, no second detector update
+        if runs.plan_req[i]:
             return NEEDS_PLAN
-    return runs.config[0]
+    return runs.config[i]
+
+
+@kernel(python=True)
+def span_start(k, pl, runs, qpos, qvel, ctrlrange, act, hover):
+    """:func:`control_start` of run 0 (a single flight flown from Python, :class:`hexfail_mj.sim.external.Spans`)."""
+    return control_start(0, k, pl, runs, qpos, qvel, ctrlrange, act, hover)
