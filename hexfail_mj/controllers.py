@@ -93,17 +93,14 @@ Errors
 Between the calls the same compiled plant, motors, sensors, estimator, detector
 and metrics fly as for the built-in controllers (:class:`hexfail_mj.sim.external.Spans`:
 :func:`hexfail_mj.core.loops.span_start`, then :func:`hexfail_mj.core.loops.run_span`
-for one control period). Cost, measured at 1 kHz on this project's 2-core machine:
-about 7 us per control step for the span's entry and the call (a controller
-returning a constant flies at 10 us per step, the compiled paper controller at
-2.8 us), plus the controller's own time (the numpy paper law of
-``tests/user_controller.py``: 18 us per step in all).
+for one control period). What it costs per control step: the manual's page (a few tens of
+microseconds for the call and its checks, against 5 us for the compiled paper controller).
 
 For the code that flies one (a campaign's runs): :class:`hexfail_mj.sim.external.UserController`
 (the calls, checks and counts of one run), :func:`hexfail_mj.sim.replan.take_detection` and
 :func:`hexfail_mj.sim.reports.report_of` (the report from the core's detection data, where a
 run's loop stopped for a plan), ``runs.xhat`` / ``runs.x`` and ``runs.imu`` (what ``command``
-reads, after :func:`~hexfail_mj.core.loops.span_start`).
+reads, after :func:`~hexfail_mj.core.loops.control_start`).
 """
 
 from __future__ import annotations
