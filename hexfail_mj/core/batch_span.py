@@ -7,7 +7,12 @@ next step ``k[sim]`` to the chunk's end ``k1`` in the run's own ``mjData``:
 the same loop, control step and plant terms as a single flight, without
 Python or a synchronisation between steps. A run that ends, or stops for a
 plan (``NEEDS_PLAN``), returns earlier; ``k``, ``reason`` and ``done`` tell
-the caller where each run is.
+the caller where each run is. A campaign of a Python controller (kind
+EXTERNAL, :mod:`hexfail_mj.sim.user_batch`) calls it once per control period
+with ``start`` set: each run flies the period its command was written for,
+then starts the next control step (:func:`start_run`, what a single flight's
+:func:`~hexfail_mj.core.loops.span_start` does), so that Python reads every
+run's state and setpoint for the next command.
 """
 
 from __future__ import annotations
@@ -20,11 +25,14 @@ from numba import types
 from numba.extending import intrinsic
 
 from .jit import kernel
+from .landing import setpoint_now
 from .libmujoco import mj_step1
 from .loops import run_span
+from .state import paper_state, rotation
+from .step import apply_events
 from .packing import f64_view, fingerprint, load_word, pack, unpacker
 
-__all__ = ["Chunk", "NOT_RUN", "DATA_FIELDS", "batch_span_address", "pack_chunk"]
+__all__ = ["Chunk", "NOT_RUN", "DATA_FIELDS", "batch_span_address", "pack_chunk", "start_run"]
 
 #: ``reason`` of a run the last call did not fly (set by the caller before each call).
 NOT_RUN = -2
@@ -43,7 +51,8 @@ class Chunk(NamedTuple):
     first dof; tab ... rec, act, contact_sensors: :func:`run_span`'s
     arguments; ctrlrange (N, nu, 2): each run's actuator ranges (a killed
     motor's closed); k (N,): each run's next step; reason (N,): how its last
-    call ended (0, an end reason, NEEDS_PLAN or NOT_RUN); done (N,).
+    call ended (0, an end reason, NEEDS_PLAN or NOT_RUN); done (N,); start: after a run reaches k1
+    (not its end), start its control step k1 (:func:`start_run`; a Python controller's campaign).
     """
 
     check: int
@@ -63,6 +72,7 @@ class Chunk(NamedTuple):
     k: np.ndarray
     reason: np.ndarray
     done: np.ndarray
+    start: bool = False
 
 
 _chunk_type: list = [None]  # the numba type batch_span is compiled for (set before it is)
@@ -77,6 +87,17 @@ def _compiled_check(typingctx):
         return context.get_constant(types.int64, fingerprint(_chunk_type[0]))
 
     return types.int64(), codegen
+
+
+@kernel(inline=True)
+def start_run(i, k, pl, runs, qpos, qvel, ctrlrange, act, hover):
+    """Before run i's control step k: apply its events due at k, compute its paper state into
+    ``runs.x[i]`` and its setpoint into ``runs.sp[i]`` (:func:`~hexfail_mj.core.loops.span_start` of
+    run i: what a single flight's Python controller reads before the same step)."""
+    apply_events(i, k, pl.spin, runs, ctrlrange, act)
+    rotation(qpos, runs.R[i])
+    paper_state(qpos, qvel, runs.R[i], runs.x[i])
+    setpoint_now(i, k, pl.dt, hover, runs)
 
 
 @kernel(python=True)
@@ -99,6 +120,8 @@ def batch_span(m, d, sim, arg):
     c.k[i] = k
     c.reason[i] = reason
     c.done[i] = reason > 0 or (reason == 0 and c.k1 > c.n_steps)
+    if c.start and reason == 0 and c.k1 <= c.n_steps:
+        start_run(i, c.k1, c.pl, c.runs, qpos, qvel, c.ctrlrange[i], c.act, c.tab.setpoint)
 
 
 _SIGNATURE = (types.intp, types.intp, types.int32, types.intp)  # mjfBatchFunc(m, d, sim, arg)

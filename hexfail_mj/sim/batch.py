@@ -101,6 +101,7 @@ class BatchResult:
     physics_share: float = 0.0  # share of the wall time inside MuJoCo's batch calls (physics and control)
     detections: list = dataclasses.field(default_factory=list)
     touchdown: np.ndarray | None = None
+    clipped_commands: np.ndarray | None = None  # a Python controller's: control steps whose command was clipped
 
     @property
     def simulated_s(self) -> float:
@@ -164,18 +165,36 @@ class _Engine:
         )  # fmt: skip
         self.type = numba.typeof(self.chunk)
         self.func = None  # batch_span's address, resolved at the first chunk
+        self._packed = None  # (tables, words) of the last call
         self.engine_s = 0.0  # wall time inside MuJoCo's batch calls
 
-    def advance(self, k1: int) -> np.ndarray:
+    def advance(self, k1: int, plan_again: bool = False) -> np.ndarray:
         """Fly every live run up to step k1 (exclusive); plan the runs that stopped for one; returns the
-        ids of the runs flown."""
+        ids of the runs flown. ``plan_again``: fly the planned runs on to k1 too, until none stops (a
+        Python controller's campaign: every run at k1 before the next command)."""
+        live = np.flatnonzero(~self.chunk.done).astype(np.int32)
+        ids = live
+        while ids.size:
+            planned = self._apply(k1, ids)
+            if not plan_again:
+                break
+            ids = planned
+        return live
+
+    def _words(self, c: Chunk) -> np.ndarray:
+        """The packed chunk (packed again only when its tables changed: a re-plan; else k1 rewritten)."""
+        if self._packed is None or self._packed[0] is not c.tab:
+            self._packed = (c.tab, pack_chunk(c, self.type))
+        words = self._packed[1]
+        words[1] = c.k1  # Chunk's second field
+        return words
+
+    def _apply(self, k1: int, live) -> np.ndarray:
+        """One call of MuJoCo's batch on runs ``live`` up to k1; returns the runs it planned."""
         c = self.chunk = self.chunk._replace(k1=k1)
-        live = np.flatnonzero(~c.done).astype(np.int32)
-        if live.size == 0:
-            return live
         if self.func is None:
             self.func = batch_span_address(c)
-        words = pack_chunk(c, self.type)
+        words = self._words(c)
         c.reason[live] = NOT_RUN
         t = time.perf_counter()
         failed = self.batch.apply(self.func, live, words.ctypes.data)
@@ -191,11 +210,12 @@ class _Engine:
             )
         if idle.size:  # the compiled loop raised (numba printed why): these runs stopped somewhere in the chunk
             raise RuntimeError(f"the compiled loop failed in runs {', '.join(str(i) for i in idle[:10])}")
-        for i in live[c.reason[live] == NEEDS_PLAN]:
+        planned = live[c.reason[live] == NEEDS_PLAN]
+        for i in planned:
             tab, _, found = self.planner.plan(int(i), int(c.k[i]), c.runs, c.tab, self.failures[i], *self.models[i])
             self.chunk = c = c._replace(tab=tab)
             self.detections[i].append(found)
-        return live
+        return planned
 
 
 def _no_record(n: int) -> Record:
@@ -270,15 +290,18 @@ def run_batch(
     K, K_omega = lqr_gains(p, lqr, 1.0 / dt)  # control every physics step
     n_steps = int(round(duration_s / dt))
     setpoint = hover_setpoint(altitude_m)
-    if not is_builtin(controller):
-        raise ValueError(f"campaigns fly the compiled controllers only ({', '.join(BUILTIN)}), not {controller!r}")
+    python = not is_builtin(controller)  # a Python controller (a user's; indi): one batch call per control period
+    if python:
+        from .user_batch import controller_factory
+
+        ctl = controller_factory(controller, p, N, 1.0 / dt)
     planner = Planner(p, K, setpoint, dt=dt)
     healthy = planner.controller((), np.ones(p.n_rotors), {})
     models = [parse_detector(s.detect) if s.detect else (detect, detect_delay_s) for s in scenarios]
     simple = all(m != "residual" for m, _ in models) and all(
         all(f.kind == "total" and f.t_s == s.at_s for f in s.failure_list) for s in scenarios
     )
-    if not simple and controller != "paper":
+    if not simple and controller in BUILTIN and controller != "paper":
         raise ValueError("partial, stuck and sequential failures and the residual detector re-plan the paper's "
                          f"controller: not {controller!r}")  # fmt: skip
     delays = [round(d / dt) if switches(controller) and m != "none" else n_steps + 1 for m, d in models]
@@ -298,7 +321,7 @@ def run_batch(
     else:  # the loop stops for each plan
         configs = [healthy]
         events = [core_events(s.failure_list, dt, n_steps, m, d) for s, (m, d) in zip(scenarios, models, strict=True)]
-    tab = controller_tables(controller, configs, p, px4_airmode, K_omega)
+    tab = controller_tables("external" if python else controller, configs, p, px4_airmode, K_omega)
     cond = conditions or Conditions()
     specs = []
     for s, ev, (m, _) in zip(scenarios, events, models, strict=True):
@@ -311,8 +334,16 @@ def run_batch(
     shared = (tab, pl, runs, me, n_steps, planner, models)
     engine = _Engine(model, scenarios, setpoint, threads, shared)
     announce_compile(batch_span)
+    clipped = None
     with timers_off():
-        wall, interrupted = _fly(engine, n_steps, progress)
+        if python:
+            from .user_batch import fly_python
+
+            switch_steps = [k + ds for k, ds in zip(kill, delays, strict=True)]
+            wall, interrupted, clipped = fly_python(engine, ctl, scenarios, n_steps, 1, dt, simple, progress,
+                                                    switch_steps)  # fmt: skip
+        else:
+            wall, interrupted = _fly(engine, n_steps, progress)
     c = engine.chunk
     reason = c.reason.copy()
     reason[~c.done | (reason < 0)] = 0  # still flying (interrupted), or waiting for a plan
@@ -330,6 +361,7 @@ def run_batch(
         physics_share=engine.engine_s / wall if wall > 0 else 0.0,
         detections=engine.detections if not simple else _known_switches(scenarios, kill, delays, n_steps, dt, me.acc),
         touchdown=runs.td,
+        clipped_commands=clipped,
     )
 
 
