@@ -11,8 +11,9 @@ the caller where each run is. A campaign of a Python controller (kind
 EXTERNAL, :mod:`hexfail_mj.sim.user_batch`) calls it once per control period
 with ``start`` set: each run flies the period its command was written for,
 then starts the next control step (:func:`start_run`, what a single flight's
-:func:`~hexfail_mj.core.loops.span_start` does), so that Python reads every
-run's state and setpoint for the next command.
+:func:`~hexfail_mj.core.loops.span_start` does: events, state, setpoint, IMU
+sample, estimate, residual detector), so that Python reads every run's state
+for the next command.
 """
 
 from __future__ import annotations
@@ -24,13 +25,15 @@ import numpy as np
 from numba import types
 from numba.extending import intrinsic
 
+from .detector import detect
 from .jit import kernel
 from .landing import setpoint_now
 from .libmujoco import mj_step1
-from .loops import run_span
+from .loops import NEEDS_PLAN, run_span
+from .packing import f64_view, fingerprint, load_word, pack, unpacker
+from .sensors import imu_sample, sense
 from .state import paper_state, rotation
 from .step import apply_events
-from .packing import f64_view, fingerprint, load_word, pack, unpacker
 
 __all__ = ["Chunk", "NOT_RUN", "DATA_FIELDS", "batch_span_address", "pack_chunk", "start_run"]
 
@@ -91,13 +94,32 @@ def _compiled_check(typingctx):
 
 @kernel(inline=True)
 def start_run(i, k, pl, runs, qpos, qvel, ctrlrange, act, hover):
-    """Before run i's control step k: apply its events due at k, compute its paper state into
-    ``runs.x[i]`` and its setpoint into ``runs.sp[i]`` (:func:`~hexfail_mj.core.loops.span_start` of
-    run i: what a single flight's Python controller reads before the same step)."""
+    """Before run i's control step k (kind EXTERNAL): :func:`~hexfail_mj.core.loops.span_start` of run i,
+    the front half of its control step, so that Python reads what the controller reads.
+
+    Applies the events due at k; computes the paper state into ``runs.x[i]`` and the setpoint into
+    ``runs.sp[i]``; samples the IMU into ``runs.imu[i]`` (and the estimate into ``runs.xhat[i]`` with
+    the sensor model on) and runs the residual detector when it is on, once per step. Returns the
+    run's configuration, or NEEDS_PLAN when it waits for a detection to be taken (then call it again
+    at the same k, after Python cleared ``runs.plan_req[i]``)."""
     apply_events(i, k, pl.spin, runs, ctrlrange, act)
-    rotation(qpos, runs.R[i])
-    paper_state(qpos, qvel, runs.R[i], runs.x[i])
+    if runs.plan_req[i]:
+        return NEEDS_PLAN
+    R, x, det = runs.R[i], runs.x[i], runs.det
+    rotation(qpos, R)
+    paper_state(qpos, qvel, R, x)
     setpoint_now(i, k, pl.dt, hover, runs)
+    if det.k_last[i] != k:  # this step's sample is not taken yet
+        if pl.sensors.on:
+            sense(i, k, pl.sensors, pl.every, pl.period, runs, qvel, R, x)
+        else:
+            imu_sample(i, k, pl.sensors, pl.period, runs, qvel, R)  # the true rates and specific force
+        if det.on[i] and detect(i, k, det, runs.imu[i], runs.omega_cmd[i], pl.period):
+            runs.plan_req[i] = 1
+        det.k_last[i] = k  # the control step at k: no second sample, no second detector update
+        if runs.plan_req[i]:
+            return NEEDS_PLAN
+    return runs.config[i]
 
 
 @kernel(python=True)
@@ -121,7 +143,8 @@ def batch_span(m, d, sim, arg):
     c.reason[i] = reason
     c.done[i] = reason > 0 or (reason == 0 and c.k1 > c.n_steps)
     if c.start and reason == 0 and c.k1 <= c.n_steps:
-        start_run(i, c.k1, c.pl, c.runs, qpos, qvel, c.ctrlrange[i], c.act, c.tab.setpoint)
+        if start_run(i, c.k1, c.pl, c.runs, qpos, qvel, c.ctrlrange[i], c.act, c.tab.setpoint) == NEEDS_PLAN:
+            c.reason[i] = NEEDS_PLAN  # a detection to take before the command (k[i] = k1)
 
 
 _SIGNATURE = (types.intp, types.intp, types.int32, types.intp)  # mjfBatchFunc(m, d, sim, arg)

@@ -27,6 +27,7 @@ from ..analysis.failures import parse_detector
 from ..analysis.motors import rotor_indices
 from ..controllers import BUILTIN, controller_tables, is_builtin, switches
 from ..core.batch_span import DATA_FIELDS, NOT_RUN, Chunk, batch_span, batch_span_address, pack_chunk
+from ..core.controllers import EXTERNAL
 from ..core.jit import CACHE_DIR, announce_compile
 from ..core.libmujoco import timers_off
 from ..core.loops import NEEDS_PLAN, Record
@@ -36,7 +37,7 @@ from .flight import DIVERGENCE_WARNINGS, END_REASONS, contact_sensors, failure_e
 from .frames import mujoco_state
 from .mjbatch import CBatch, data_offsets
 from .model import BODY, free_joint_dofs, load_model, rotor_ids
-from .replan import Planner, core_events, failure_list
+from .replan import Planner, core_events, failure_list, take_detection
 from .runs import RunSpec, core_inputs
 
 __all__ = ["Scenario", "Conditions", "BatchResult", "run_batch"]
@@ -166,6 +167,8 @@ class _Engine:
         self.type = numba.typeof(self.chunk)
         self.func = None  # batch_span's address, resolved at the first chunk
         self._packed = None  # (tables, words) of the last call
+        self.external = tab.kind == EXTERNAL  # a Python controller: detections are taken, not planned
+        self.changed_s = np.full(n, np.nan)  # when each run's detector last reported (NaN: told already)
         self.engine_s = 0.0  # wall time inside MuJoCo's batch calls
 
     def advance(self, k1: int, plan_again: bool = False) -> np.ndarray:
@@ -212,8 +215,13 @@ class _Engine:
             raise RuntimeError(f"the compiled loop failed in runs {', '.join(str(i) for i in idle[:10])}")
         planned = live[c.reason[live] == NEEDS_PLAN]
         for i in planned:
-            tab, _, found = self.planner.plan(int(i), int(c.k[i]), c.runs, c.tab, self.failures[i], *self.models[i])
-            self.chunk = c = c._replace(tab=tab)
+            k = int(c.k[i])
+            if self.external:  # a Python controller is told, not re-planned (sim/external.py's Spans)
+                found = take_detection(int(i), k, c.runs, self.failures[i], *self.models[i], self.planner.dt)[3]
+                self.changed_s[i] = round(k * self.planner.dt, 9)
+            else:
+                tab, _, found = self.planner.plan(int(i), k, c.runs, c.tab, self.failures[i], *self.models[i])
+                self.chunk = c = c._replace(tab=tab)
             self.detections[i].append(found)
         return planned
 
@@ -294,13 +302,15 @@ def run_batch(
     if python:
         from .user_batch import controller_factory
 
-        ctl = controller_factory(controller, p, N, 1.0 / dt)
+        ctl = controller_factory(controller, p, N, 1.0 / dt)  # ControllerError: one line
     planner = Planner(p, K, setpoint, dt=dt)
     healthy = planner.controller((), np.ones(p.n_rotors), {})
     models = [parse_detector(s.detect) if s.detect else (detect, detect_delay_s) for s in scenarios]
-    simple = all(m != "residual" for m, _ in models) and all(
-        all(f.kind == "total" and f.t_s == s.at_s for f in s.failure_list) for s in scenarios
-    )
+    simple = (
+        not python
+        and all(m != "residual" for m, _ in models)
+        and all(all(f.kind == "total" and f.t_s == s.at_s for f in s.failure_list) for s in scenarios)
+    )  # a Python controller stops for each detection, to be told of it (as in fly)
     if not simple and controller in BUILTIN and controller != "paper":
         raise ValueError("partial, stuck and sequential failures and the residual detector re-plan the paper's "
                          f"controller: not {controller!r}")  # fmt: skip
@@ -339,9 +349,7 @@ def run_batch(
         if python:
             from .user_batch import fly_python
 
-            switch_steps = [k + ds for k, ds in zip(kill, delays, strict=True)]
-            wall, interrupted, clipped = fly_python(engine, ctl, scenarios, n_steps, 1, dt, simple, progress,
-                                                    switch_steps)  # fmt: skip
+            wall, interrupted, clipped = fly_python(engine, ctl, n_steps, 1, dt, progress)
         else:
             wall, interrupted = _fly(engine, n_steps, progress)
     c = engine.chunk

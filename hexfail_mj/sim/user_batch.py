@@ -4,39 +4,31 @@ A user's controller (:mod:`hexfail_mj.controllers`) needs Python at every
 control step. :func:`fly_python` flies a campaign's runs in lockstep: one
 ``mjb_apply`` call per control period flies every live run on MuJoCo's
 threads (:func:`~hexfail_mj.core.batch_span.batch_span` with ``start``: the
-period its command was written for, then the start of its next control step,
-:func:`~hexfail_mj.core.batch_span.start_run`: events, paper state, setpoint),
-then Python computes every live run's next command, either one call per run
-(the per-run form, ``make(failed, airframe)`` giving each run its own
-``command``) or one call for all (the batched form, :func:`batched`). The
-command is written into the runs' ``wr`` (kind EXTERNAL), as a single
-flight's :class:`~hexfail_mj.sim.external.Spans` does, so that a run of the
-campaign is the flight ``fly`` flies from the same scenario.
-
-A run whose detector reports (the oracle's switch, or a re-plan when the loop
-stops for one) gets the new report at its next control step: the per-run form
-calls that run's ``make`` again, the batched form's ``report`` is called with
-the runs whose report changed.
+period its command was written for, then the front half of its next control
+step, :func:`~hexfail_mj.core.batch_span.start_run`: events, state, setpoint,
+IMU sample, estimate, residual detector). A run whose detector reports stops
+there; its detection is taken in Python
+(:func:`~hexfail_mj.sim.replan.take_detection`) and the run starts that step
+again. Then Python computes every live run's command, one call per run (the
+per-run form: each run its own ``make`` and ``command``,
+:class:`~hexfail_mj.sim.external.UserController`) or one call for all (the
+batched form, :class:`BatchedController`), and writes it into the runs' ``wr``
+(kind EXTERNAL). This is, run for run, what a single flight's
+:func:`~hexfail_mj.sim.external.fly_external` does, so that a campaign's run is
+the flight ``fly`` flies from the same scenario.
 """
 
 from __future__ import annotations
 
-import inspect
 import time
-import traceback
-from pathlib import Path
 
 import numpy as np
 
 from ..controllers import ControllerError, load_controller
+from .external import UserController
+from .reports import EMPTY, report_key, report_of
 
-__all__ = ["UserControllerError", "PerRun", "Batched", "controller_factory", "fly_python", "is_batched",
-           "report_of"]  # fmt: skip
-
-
-class UserControllerError(ControllerError):
-    """A user's controller raised, or returned something that is not a command: the message is one line
-    naming the user's file and line (when it raised), the run, the flight time and what went wrong."""
+__all__ = ["BatchedController", "PerRun", "controller_factory", "fly_python", "is_batched"]
 
 
 def is_batched(factory) -> bool:
@@ -44,176 +36,184 @@ def is_batched(factory) -> bool:
     return bool(getattr(factory, "batched", False))
 
 
-class _Report(tuple):
-    """Stand-in for :class:`hexfail_mj.controllers.Report` (the `user` branch's) until it is merged."""
-
-    effectiveness: tuple = ()
-    kinds: tuple = ()
-    t_s = None
-
-    @classmethod
-    def of(cls, motors, effectiveness, kinds, t_s):
-        r = cls(motors)
-        r.effectiveness, r.kinds, r.t_s = tuple(effectiveness), tuple(kinds), t_s
-        return r
-
-
-def _report_type():
-    from .. import controllers
-
-    return getattr(controllers, "Report", _Report)
-
-
-def report_of(detections, failed=(), t_s=None):
-    """The detector's report after ``detections`` (dicts of :attr:`FlightRecord.detections`, in order):
-    the motors reported so far (numbers 1..n, sorted) with their last estimated effectiveness and
-    kind, and the time of the last report (None: healthy). A :class:`hexfail_mj.controllers.Report`."""
-    eff: dict[int, tuple[float, str]] = {}
-    last = None
-    for d in detections:
-        for m, e, k in zip(d["motors"], d["effectiveness"], d["kinds"], strict=True):
-            eff[int(m)] = (float(e), str(k))
-        last = float(d["t_s"])
-    motors = tuple(sorted(eff))
-    return _report_type().of(motors, tuple(eff[m][0] for m in motors), tuple(eff[m][1] for m in motors), last)
-
-
-def _where(exc: BaseException, files) -> str:
-    """``file:line`` of the last traceback frame in one of the user's ``files`` (else the last frame)."""
-    frames = traceback.extract_tb(exc.__traceback__)
-    mine = [f for f in frames if Path(f.filename).resolve() in files]
-    f = (mine or frames or [None])[-1]
-    return f"{f.filename}:{f.lineno}" if f is not None else "?"
-
-
-def _source_files(obj) -> set:
-    try:
-        return {Path(inspect.getsourcefile(obj)).resolve()}
-    except (TypeError, OSError):
-        return set()
-
-
-class _Calls:
-    """Calls into the user's code, each turned into a one-line :class:`UserControllerError` if it raises."""
-
-    def __init__(self, spec: str, factory):
-        self.spec, self.files = spec, _source_files(factory)
-
-    def call(self, what: str, run, t_s: float, fn, *args):
-        try:
-            return fn(*args)
-        except Exception as e:  # noqa: BLE001 - a user's code may fail in any way; report it in one line
-            self.files |= _source_files(fn)
-            raise UserControllerError(
-                f"{self.spec}: {_where(e, self.files)}: {what} raised in {run} at t = {t_s:.3f} s: "
-                f"{type(e).__name__}: {e}"
-            ) from None
-
-
-def _check(omega, rows: int, n: int, spec: str, who: str, t_s: float) -> np.ndarray:
-    try:
-        out = np.asarray(omega, dtype=float)
-    except (TypeError, ValueError):
-        out = None
-    shape = (rows, n) if rows else (n,)
-    if out is None or out.shape != shape:
-        got = type(omega).__name__ if out is None else f"shape {out.shape}"
-        raise UserControllerError(f"{spec}: {who} at t = {t_s:.3f} s returned {got}: expected {shape} rotor "
-                                  "speeds [rad/s]")  # fmt: skip
-    bad = ~np.isfinite(out)
-    if bad.any():
-        where = np.argwhere(bad)[0]
-        motor = where[-1] + 1
-        raise UserControllerError(f"{spec}: {who} at t = {t_s:.3f} s returned a non-finite speed for motor {motor} "
-                                  f"({out[tuple(where)]!r}): expected finite rotor speeds [rad/s]")  # fmt: skip
-    return out
-
-
-class PerRun:
-    """The per-run form: ``make(failed, airframe)`` called for each run (its own objects), again each
-    time the run's report changes; ``command(x, setpoint, t_s)`` called per run per control step."""
-
-    def __init__(self, make, airframe, n_runs: int, spec: str):
-        self.make, self.p, self.spec = make, airframe, spec
-        self.calls = _Calls(spec, make)
-        self.commands: list = [None] * n_runs
-        self.n = airframe.n_rotors
-
-    def report(self, runs, reports, t_s: float) -> None:
-        for i, r in zip(runs, reports, strict=True):
-            cmd = self.calls.call("make", f"run {i}", t_s, self.make, r, self.p)
-            if not callable(cmd):
-                raise UserControllerError(f"{self.spec}: make returned {type(cmd).__name__} for run {i} at "
-                                          f"t = {t_s:.3f} s: expected a function command(x, setpoint, t_s)")  # fmt: skip
-            self.commands[i] = cmd
-
-    def command(self, runs, X, SP, t_s: float) -> np.ndarray:
-        out = np.empty((len(runs), self.n))
-        for j, i in enumerate(runs):
-            om = self.calls.call("command", f"run {i}", t_s, self.commands[i], X[j].copy(), SP[j].copy(), t_s)
-            out[j] = _check(om, 0, self.n, self.spec, f"command of run {i}", t_s)
-        return out
-
-
-class Batched:
-    """The batched form (:func:`hexfail_mj.controllers.batched`): ``make_batch(airframe, n_runs)`` once
-    for the campaign; its ``report(runs, failed)`` and ``command(X, setpoints, t_s, runs)`` take every
-    run concerned at once."""
-
-    def __init__(self, make_batch, airframe, n_runs: int, spec: str):
-        self.spec, self.n = spec, airframe.n_rotors
-        self.calls = _Calls(spec, make_batch)
-        self.ctl = self.calls.call("make_batch", f"{n_runs} runs", 0.0, make_batch, airframe, n_runs)
-        for name in ("report", "command"):
-            if not callable(getattr(self.ctl, name, None)):
-                raise UserControllerError(f"{spec}: make_batch returned {type(self.ctl).__name__}, without a "
-                                          f"method {name}: expected an object with report(runs, failed) and "
-                                          "command(X, setpoints, t_s, runs)")  # fmt: skip
-
-    def report(self, runs, reports, t_s: float) -> None:
-        runs = np.asarray(runs, dtype=np.int64)
-        self.calls.call("report", _runs_text(runs), t_s, self.ctl.report, runs.copy(), list(reports))
-
-    def command(self, runs, X, SP, t_s: float) -> np.ndarray:
-        runs = np.asarray(runs, dtype=np.int64)
-        om = self.calls.call("command", _runs_text(runs), t_s, self.ctl.command, X.copy(), SP.copy(), t_s,
-                             runs.copy())  # fmt: skip
-        return _check(om, len(runs), self.n, self.spec, f"command of runs {_runs_text(runs)[5:]}", t_s)
+def _with_run(e: ControllerError, spec: str, runs: str) -> ControllerError:
+    """The one-line error of a run's controller with the run named after the spec."""
+    text, head = str(e), f"{spec!r}: "
+    return ControllerError(f"{head}{runs}: {text[len(head) :]}" if text.startswith(head) else f"{runs}: {text}")
 
 
 def _runs_text(runs) -> str:
     shown = ", ".join(str(int(i)) for i in runs[:5])
-    return f"runs {shown}{', ...' if len(runs) > 5 else ''}"
+    return f"run{'s' if len(runs) > 1 else ''} {shown}{', ...' if len(runs) > 5 else ''}"
 
 
-def controller_factory(spec: str, airframe, n_runs: int, control_rate_hz: float = 1000.0):
-    """The campaign's Python controller named ``spec`` (``module:function``, ``file.py:function``, or
-    ``indi``) for ``n_runs`` runs: :class:`Batched` if the function is a batched factory, else :class:`PerRun`."""
+class PerRun:
+    """The per-run form: one :class:`~hexfail_mj.sim.external.UserController` per run (``make`` called
+    for each run, again each time its report changes; ``command`` once per run and control step)."""
+
+    def __init__(self, make, spec: str, airframe, n_runs: int):
+        self.spec, self.n = spec, airframe.n_rotors
+        self.users = [UserController(make, spec, airframe) for _ in range(n_runs)]
+
+    @property
+    def imu(self) -> bool:
+        return any(u.imu for u in self.users)
+
+    @property
+    def clipped(self) -> np.ndarray:
+        return np.array([u.clipped for u in self.users], dtype=np.int64)
+
+    def report(self, runs, reports, t_s: float) -> None:
+        for i, r in zip(runs, reports, strict=True):
+            try:
+                self.users[i].configure(r, t_s)
+            except ControllerError as e:
+                raise _with_run(e, self.spec, f"run {i}") from None
+
+    def command(self, runs, X, SP, t_s: float, IMU=None) -> np.ndarray:
+        out = np.empty((len(runs), self.n))
+        for j, i in enumerate(runs):
+            u = self.users[i]
+            try:
+                out[j] = u.command(X[j].copy(), SP[j].copy(), t_s, IMU[j].copy() if u.imu else None)
+            except ControllerError as e:
+                raise _with_run(e, self.spec, f"run {i}") from None
+        return out
+
+
+class BatchedController(UserController):
+    """The batched form (:func:`hexfail_mj.controllers.batched`) for ``n_runs`` runs: ``make_batch(airframe,
+    n_runs)`` called once; its object's ``report(runs, failed)`` at t = 0 with every run and the empty
+    reports, then with the runs whose report changed; its ``command(X, setpoints, t_s, runs[, imu])``
+    once per control step with every live run. The calls are checked and their errors are one line, as
+    a :class:`~hexfail_mj.sim.external.UserController`'s; ``clipped_runs``: per run, the rotor commands
+    outside [0, omega_max]. :meth:`configure` and :meth:`command` fly it as run 0 of one flight (``fly``)."""
+
+    def __init__(self, make_batch, spec: str, airframe, n_runs: int = 1):
+        super().__init__(make_batch, spec, airframe)
+        self.n_runs = n_runs
+        self.clipped_runs = np.zeros(n_runs, dtype=np.int64)
+        try:
+            ctl = make_batch(airframe, n_runs)
+        except Exception as e:  # noqa: BLE001 - a user's factory may fail in any way: one line
+            raise self._fail("make_batch raised", 0.0, make_batch, e) from None
+        for name in ("report", "command"):
+            if not callable(getattr(ctl, name, None)):
+                raise self._fail(f"make_batch returned {type(ctl).__name__} without a method {name}, expected an "
+                                 "object with report(runs, failed) and command(X, setpoints, t_s, runs)", 0.0,
+                                 make_batch)  # fmt: skip
+        import inspect
+
+        try:
+            self.imu = "imu" in inspect.signature(ctl.command).parameters
+        except (TypeError, ValueError):
+            self.imu = False
+        for fn in (ctl.report, ctl.command):
+            self._note(fn)
+        self.ctl, self.fn = ctl, ctl.command
+
+    def _note(self, fn) -> None:
+        import os
+
+        from .external import _source
+
+        where = _source(fn)
+        if where:
+            self._files.add(os.path.realpath(where[0]))
+
+    def report(self, runs, reports, t_s: float) -> None:
+        """Tell runs ``runs`` (indices 0..n_runs-1) of their detector's reports (a list of Report)."""
+        runs = np.asarray(runs, dtype=np.int64)
+        self.reports.extend(reports)
+        try:
+            self.ctl.report(runs.copy(), list(reports))
+        except Exception as e:  # noqa: BLE001
+            raise _with_run(self._fail("report raised", t_s, self.ctl.report, e), self.spec, _runs_text(runs)) from None
+
+    def command_runs(self, runs, X, SP, t_s: float, IMU=None) -> np.ndarray:
+        """The rotor speeds (M, n) [rad/s] of live runs ``runs`` (M,) for their states X (M, 12) and
+        setpoints SP (M, 4) at flight time t_s, checked and their clipped commands counted."""
+        runs = np.asarray(runs, dtype=np.int64)
+        args = (X.copy(), SP.copy(), t_s, runs.copy())
+        try:
+            out = self.ctl.command(*args, imu=IMU.copy()) if self.imu else self.ctl.command(*args)
+        except Exception as e:  # noqa: BLE001 - a user's command may fail in any way
+            raise _with_run(self._fail("command raised", t_s, self.fn, e), self.spec, _runs_text(runs)) from None
+        M, n = len(runs), self.n
+        try:
+            omega = np.asarray(out, dtype=float)
+        except (TypeError, ValueError):
+            omega = None
+        if omega is None or omega.shape != (M, n):
+            got = type(out).__name__ if omega is None else f"an array of shape {omega.shape}"
+            raise self._fail(f"command returned {got}, expected ({M}, {n}) rotor speeds [rad/s] (a row per "
+                             "run passed)", t_s, self.fn)  # fmt: skip
+        bad = np.argwhere(~np.isfinite(omega))
+        if bad.size:
+            j, m = bad[0]
+            e = self._fail(f"command returned {omega[j, m]} for motor {m + 1}, expected finite rotor speeds [rad/s]",
+                           t_s, self.fn)  # fmt: skip
+            raise _with_run(e, self.spec, f"run {runs[j]}") from None
+        self.clipped_runs[runs] += np.count_nonzero((omega < 0.0) | (omega > self.omega_max), axis=1)
+        self.clipped = int(self.clipped_runs.sum())
+        return omega
+
+    # one flight (fly): run 0, with UserController's calls
+    def configure(self, report, t_s: float) -> None:
+        self.report([0], [report], t_s)
+
+    def command(self, x, setpoint, t_s: float, imu=None) -> np.ndarray:
+        return self.command_runs([0], x[None], setpoint[None], t_s, None if imu is None else imu[None])[0]
+
+
+class _Batch:
+    """A :class:`BatchedController` as the campaign loop calls it (the same methods as :class:`PerRun`)."""
+
+    def __init__(self, ctl: BatchedController):
+        self.ctl, self.imu = ctl, ctl.imu
+
+    @property
+    def clipped(self) -> np.ndarray:
+        return self.ctl.clipped_runs.copy()
+
+    def report(self, runs, reports, t_s: float) -> None:
+        self.ctl.report(runs, reports, t_s)
+
+    def command(self, runs, X, SP, t_s: float, IMU=None) -> np.ndarray:
+        return self.ctl.command_runs(runs, X, SP, t_s, IMU)
+
+
+def load_factory(spec: str, control_rate_hz: float = 1000.0):
+    """The factory a controller spec names (``module:function``, ``file.py:function``; ``indi``)."""
     if spec == "indi":
         from ..allocators.indi import make_indi
 
-        make = make_indi(control_rate_hz)
-    else:
-        make = load_controller(spec)
-    return (Batched if is_batched(make) else PerRun)(make, airframe, n_runs, spec)
+        return make_indi(control_rate_hz)
+    return load_controller(spec)
 
 
-def fly_python(engine, ctl, scenarios, n_steps: int, every: int, dt: float, simple: bool, progress=None,
-               switch_steps=None):  # fmt: skip
+def controller_factory(spec: str, airframe, n_runs: int, control_rate_hz: float = 1000.0):
+    """The campaign's Python controller named ``spec`` for ``n_runs`` runs: the batched form if its
+    function is a batched factory, else the per-run form."""
+    make = load_factory(spec, control_rate_hz)
+    if is_batched(make):
+        return _Batch(BatchedController(make, spec, airframe, n_runs))
+    return PerRun(make, spec, airframe, n_runs)
+
+
+def fly_python(engine, ctl, n_steps: int, every: int, dt: float, progress=None):
     """Fly every run of ``engine`` (:class:`hexfail_mj.sim.batch._Engine`, kind EXTERNAL) with the Python
-    controller ``ctl`` (:class:`PerRun` or :class:`Batched`), one control period per call of MuJoCo's
-    batch. ``simple``: the failures are known in advance (a run's report arrives with its SWITCH event,
-    at ``switch_steps[i]``); else each re-plan's detection is the run's report. Returns (wall time [s],
-    interrupted, clipped commands per run)."""
+    controller ``ctl`` (:func:`controller_factory`), one control period per call of MuJoCo's batch.
+
+    Returns (wall time [s], interrupted, rotor commands clipped per run)."""
     c = engine.chunk = engine.chunk._replace(start=True)
-    runs = c.runs
-    N, wmax = len(scenarios), float(c.tab.omega_r_max)
-    n_det = np.zeros(N, dtype=np.int64)  # detections each run's controller was told of
-    config = np.zeros(N, dtype=np.int64)
-    clipped = np.zeros(N, dtype=np.int64)
+    runs, estimate = c.runs, bool(c.pl.sensors.on)
+    state = runs.xhat if estimate else runs.x  # what the built-in controllers read
+    N = runs.x.shape[0]
+    told = [EMPTY] * N
     t0 = time.perf_counter()
-    engine.advance(0, plan_again=True)  # every run's first control step: its state and setpoint
-    ctl.report(np.arange(N), [report_of(())] * N, 0.0)
+    engine.advance(0, plan_again=True)  # every run's first control step: its state, setpoint, IMU sample
+    ctl.report(np.arange(N), [EMPTY] * N, 0.0)
     k, shown = 0, 0
     try:
         while True:
@@ -221,28 +221,23 @@ def fly_python(engine, ctl, scenarios, n_steps: int, every: int, dt: float, simp
             if live.size == 0:
                 break
             t = k * dt
-            changed = []
-            for i in live:
-                if simple and runs.config[i] != config[i]:
-                    config[i] = runs.config[i]
-                    s = scenarios[i]
-                    changed.append((i, report_of([{"t_s": round(switch_steps[i] * dt, 9), "motors": list(s.failed),
-                                                   "effectiveness": [0.0] * len(s.failed),
-                                                   "kinds": ["total"] * len(s.failed)}])))  # fmt: skip
-                elif not simple and len(engine.detections[i]) != n_det[i]:
-                    n_det[i] = len(engine.detections[i])
-                    changed.append((i, report_of(engine.detections[i])))
-            if changed:
-                ctl.report([i for i, _ in changed], [r for _, r in changed], t)
-            omega = ctl.command(live, runs.x[live], runs.sp[live], t)
-            wr = np.where(omega >= 0.0, np.sqrt(np.maximum(omega, 0.0)), -1.0)  # external_command's Omega_r
-            runs.wr[live] = wr
-            clipped[live] += np.any((wr < 0.0) | (wr > wmax), axis=1)  # what the control step clips
+            changed = [i for i in live if not np.isnan(engine.changed_s[i])]
+            tell = []
+            for i in changed:  # Spans.report: a changed report (its time aside) is told
+                new = report_of(runs, i, float(engine.changed_s[i]))
+                engine.changed_s[i] = np.nan
+                if report_key(new) != report_key(told[i]):
+                    told[i] = new
+                    tell.append(i)
+            if tell:
+                ctl.report(tell, [told[i] for i in tell], t)
+            omega = ctl.command(live, state[live], runs.sp[live], t, runs.imu[live] if ctl.imu else None)
+            runs.wr[live] = np.where(omega >= 0.0, np.sqrt(np.maximum(omega, 0.0)), -1.0)  # external_command
             k = min(k + every, n_steps + 1)
             engine.advance(k, plan_again=True)
             if progress is not None and k - shown >= 200:
                 shown = k
                 progress(min(1.0, k / max(1, n_steps)))
     except KeyboardInterrupt:
-        return time.perf_counter() - t0, True, clipped
-    return time.perf_counter() - t0, False, clipped
+        return time.perf_counter() - t0, True, ctl.clipped
+    return time.perf_counter() - t0, False, ctl.clipped
