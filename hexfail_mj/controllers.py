@@ -99,6 +99,43 @@ returning a constant flies at 10 us per step, the compiled paper controller at
 2.8 us), plus the controller's own time (the numpy paper law of
 ``tests/user_controller.py``: 18 us per step in all).
 
+Campaigns, and the batched form
+-------------------------------
+``campaign --controller file.py:make`` flies every run with its own ``make``
+and ``command`` objects, exactly as ``fly`` flies that run's scenario (the same
+state, reports, errors and counts, run for run: :mod:`hexfail_mj.sim.user_batch`).
+MuJoCo's batch still steps all runs on its threads, one control period per
+call; Python then computes every live run's command. That is one Python call
+per run and control step; a controller may instead offer one factory for the
+whole campaign whose ``command`` takes every run's state at once, so that a
+campaign of hundreds of runs costs one Python call per control step::
+
+    from hexfail_mj.controllers import batched
+
+    @batched
+    def make_batch(airframe, n_runs):
+        return MyBatch(airframe, n_runs)      # an object with report() and command()
+
+    class MyBatch:
+        def report(self, runs, failed):
+            # runs: (M,) int run indices 0..n_runs-1; failed: list of M Reports (as make's failed)
+            ...
+        def command(self, X, setpoints, t_s, runs):   # or command(X, setpoints, t_s, runs, imu)
+            # X (M, 12), setpoints (M, 4), imu (M, 6): command's x, setpoint, imu, a row per run in runs
+            return omega  # (M, n) rotor speeds [rad/s], a row per run
+
+``make_batch(airframe, n_runs)`` is called once, for a shard of the campaign
+(``n_runs`` its runs, numbered 0..n_runs-1 in the shard); ``report`` at t = 0
+with every run and the empty reports, then, before a control step's
+``command``, with the runs whose detector's report changed (the moments the
+per-run form calls ``make`` again); ``command`` once per control step with the
+runs still flying (a run that ended is no longer passed; ``t_s`` is the same
+for all). Rows are checked and clipped commands counted per run as the per-run
+form's. ``fly --controller file.py:make_batch`` flies it as one run (``n_runs``
+1), the same flight as that run of a campaign. ``@batched`` only marks the
+factory (``make_batch.batched = True`` does the same without importing
+hexfail_mj). examples/pd_batched.py is examples/pd_controller.py batched.
+
 For the code that flies one (a campaign's runs): :class:`hexfail_mj.sim.external.UserController`
 (the calls, checks and counts of one run), :func:`hexfail_mj.sim.replan.take_detection` and
 :func:`hexfail_mj.sim.reports.report_of` (the report from the core's detection data, where a
@@ -134,6 +171,7 @@ __all__ = [
     "is_builtin",
     "ControllerError",
     "Report",
+    "batched",
 ]
 
 #: The built-in controllers, by name.
@@ -261,3 +299,10 @@ def _load_module(mod_name: str, spec: str):
         return importlib.import_module(mod_name)  # imported once: sys.modules
     except Exception as e:  # noqa: BLE001 - a user's module may fail in any way; report it in one line
         raise ControllerError(f"{spec!r}: cannot import {mod_name!r} ({type(e).__name__}: {e})") from None
+
+
+def batched(make_batch):
+    """Mark ``make_batch(airframe, n_runs)`` as a batched controller's factory (see this module's
+    "Campaigns, and the batched form"); returns it unchanged but for the mark ``batched = True``."""
+    make_batch.batched = True
+    return make_batch

@@ -256,7 +256,7 @@ def fly_external(fs, make, spec: str | None = None):
     """
     cfg = fs.cfg
     spans = Spans(fs)
-    user = UserController(make, spec or cfg.controller, cfg.airframe)
+    user = make if isinstance(make, UserController) else UserController(make, spec or cfg.controller, cfg.airframe)
     every, dt = cfg.steps_per_control, cfg.timestep_s
     user.configure(EMPTY, 0.0)
     told = EMPTY

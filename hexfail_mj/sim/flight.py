@@ -665,6 +665,10 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
             make = make_indi(1.0 / (cfg.steps_per_control * cfg.timestep_s))
         else:
             make = load_controller(cfg.controller)
+            if getattr(make, "batched", False):  # the batched form, as one run (sim/user_batch.py)
+                from .user_batch import BatchedController
+
+                make = BatchedController(make, cfg.controller, cfg.airframe)
         j, reason, steps, user = fly_external(fs, make)
         fs.clipped_commands, fs.controller_imu = user.clipped, user.imu
     return finish_flight(fs, j, reason, steps, time.perf_counter() - t0)
