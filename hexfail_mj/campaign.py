@@ -126,7 +126,9 @@ def build_parser() -> ArgumentParser:
     ap.add_argument(
         "--rotor-inertia", type=float, default=None, help="rotor inertia J_r [kg m^2] (default 0; needs --motor-tau)"
     )
-    ap.add_argument("--controller", default="paper", help="paper (default), px4 or none: the same draws for each")
+    ap.add_argument("--controller", default="paper",
+                    help="paper (default), px4, none, indi, or your own, module:function or file.py:function (per "
+                    "run, or batched: hexfail_mj.controllers): the same draws for each")  # fmt: skip
     ap.add_argument("--px4-airmode", type=int, default=None,
                     help="PX4's MC_AIRMODE for --controller px4: 0, 1 or 2 (default 0)")  # fmt: skip
     add_environment_options(ap)
@@ -247,12 +249,17 @@ _progress_bar = progress_bar
 def _main(argv) -> int:
     from .cluster.on_dask import ClusterError, SchedulerUnreachable
     from .cluster.shards import ShardStoreError
+    from .controllers import ControllerError
 
     cfg, out, as_json, run_opts = _parse(argv)
     try:
         result = run_campaign(cfg, progress=_progress_bar(), out=out, **run_opts)
     except (ShardStoreError, SchedulerUnreachable) as e:
         raise UsageError(str(e)) from None
+    except ControllerError as e:  # a Python controller raised, or returned what is not a command, in a run
+        kept = out / "shards"
+        more = f"; the shards finished before it are kept in {kept}" if any(kept.glob("shard-*.jsonl")) else ""
+        raise UsageError(f"--controller {e}{more}") from None
     except ClusterError as e:
         print(f"{PROG}: error: {e}; the finished shards are kept in {out / 'shards'}", file=sys.stderr)
         return 1

@@ -54,10 +54,10 @@ def failure_options(args, sets, kill_end_s: float):
                 f"(--kill-window end + {max(longest - 1, 1)} x B) within the {args.duration:g} s flight"
             )
     general = any(isinstance(s, str) for s in sets) or args.kind != "total" or eta_range or window
-    if args.controller != "paper" and (general or any(d.startswith("residual") for d in detect)):
+    if args.controller == "px4" and (general or any(d.startswith("residual") for d in detect)):
         raise UsageError(
-            f"--controller {args.controller}: partial, stuck and sequential losses and --detect residual need the "
-            "paper's re-plan: use --controller paper"
+            f"--controller {args.controller}: partial, stuck and sequential losses and --detect residual need a "
+            "re-plan that PX4's allocation has not: use --controller paper, none or a Python controller"
         )
     return detect, eta_range, window
 
@@ -79,12 +79,19 @@ def run_options(args) -> dict:
     if (args.workers or args.scheduler) and importlib.util.find_spec("distributed") is None:
         option = "--workers" if args.workers else "--scheduler"
         raise UsageError(f"{option} needs Dask, which is not installed: pip install 'hexfail_mj[cluster]'")
-    from .controllers import BUILTIN
+    from .controllers import BUILTIN, PYTHON_BUILTIN, ControllerError, load_controller
 
-    if args.controller not in BUILTIN:
-        raise UsageError(
-            f"--controller {args.controller}: must be one of {', '.join(BUILTIN)} (campaigns fly compiled controllers)"
-        )
+    if args.controller not in BUILTIN + PYTHON_BUILTIN:
+        try:  # a Python controller, module:function or file.py:function (imported once: see load_controller)
+            load_controller(args.controller)
+        except ControllerError as e:
+            raise UsageError(f"--controller {e}") from None
+        if args.scheduler is not None and args.controller.rpartition(":")[0].endswith(".py"):
+            raise UsageError(
+                f"--controller {args.controller} with --scheduler: the cluster's workers import the controller, "
+                "and a file here may not be there; use --workers N (a local cluster), or install it as a module "
+                "on every worker and give module:function"
+            )
     if args.px4_airmode is not None and args.controller != "px4":
         raise UsageError(f"--px4-airmode {args.px4_airmode} is PX4's MC_AIRMODE: it applies to --controller px4 only")
     args.px4_airmode = 0 if args.px4_airmode is None else args.px4_airmode

@@ -77,6 +77,17 @@ def fly_remote(cfg, scenarios, threads: int, index: int, token: str = ""):
     return res, process_info()
 
 
+def _resolved(cfg):
+    """``cfg`` with a Python controller's file as an absolute path: the workers import it by path."""
+    import dataclasses
+    from pathlib import Path
+
+    mod, _, attr = cfg.controller.rpartition(":")
+    if not mod.endswith(".py"):
+        return cfg
+    return dataclasses.replace(cfg, controller=f"{Path(mod).resolve()}:{attr}")
+
+
 #: The process that runs a campaign's LocalCluster (``python -c HOST N SYS_PATH``): it prints the
 #: scheduler's address, then keeps the cluster until its stdin ends (the campaign closed it, or died).
 #: No dashboard; the scheduler's own HTTP routes (health, metrics) on a free port of 127.0.0.1, not
@@ -112,7 +123,7 @@ class OnDask:
     """
 
     def __init__(self, cfg, workers: int = 0, scheduler: str | None = None, threads: int = 1):
-        self.cfg, self.threads, self.workers, self.scheduler = cfg, threads, workers, scheduler
+        self.cfg, self.threads, self.workers, self.scheduler = _resolved(cfg), threads, workers, scheduler
         self.host, self.client, self.futures, self.partial = None, None, {}, {}
         self.token = uuid.uuid4().hex[:8]
         self.name = scheduler or f"LocalCluster, {workers} worker{'s' if workers != 1 else ''}"
@@ -148,8 +159,12 @@ class OnDask:
             self.partial[msg["shard"]] = msg["fraction"]
 
     def _result(self, fut, index: int):
+        from ..controllers import ControllerError
+
         try:
             res, meta = fut.result()
+        except ControllerError:  # a Python controller raised in a run (one line naming its file and line)
+            raise
         except Exception as e:  # noqa: BLE001 - the task's own error, or KilledWorker after the retries
             raise ClusterError(f"shard {index}: {type(e).__name__}: {e}") from None
         if meta["code"] != code_digest():

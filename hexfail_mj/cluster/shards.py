@@ -50,6 +50,7 @@ __all__ = [
     "shard_plan",
     "config_record",
     "config_hash",
+    "controller_digest",
     "code_digest",
     "process_info",
     "ShardStoreError",
@@ -100,8 +101,38 @@ def _plain(v):
 
 def config_record(cfg) -> dict:
     """Every field of a campaign's configuration (a dataclass, nested ones too) as JSON values, but
-    :data:`NOT_HASHED`: a field added later is covered without a change here."""
-    return {k: v for k, v in _plain(cfg).items() if k not in NOT_HASHED}
+    :data:`NOT_HASHED`: a field added later is covered without a change here. A Python controller of
+    the user's adds ``controller_code``, a digest of its source file (:func:`controller_digest`): a
+    changed controller is another campaign."""
+    out = {k: v for k, v in _plain(cfg).items() if k not in NOT_HASHED}
+    digest = controller_digest(getattr(cfg, "controller", "paper"))
+    if digest is not None:
+        out["controller_code"] = digest
+    return out
+
+
+def controller_digest(spec: str) -> str | None:
+    """SHA-256 (16 hex digits) of the source file of the user's controller ``spec`` (``file.py:function``,
+    or ``module:function``'s module file); None for a controller of the package."""
+    import importlib.util
+
+    if ":" not in spec:
+        return None
+    mod = spec.rpartition(":")[0]
+    if mod.endswith(".py"):
+        path = Path(mod)
+    else:
+        try:
+            found = importlib.util.find_spec(mod)
+        except (ImportError, ValueError):
+            found = None
+        if found is None or not found.origin or not Path(found.origin).is_file():
+            return None
+        path = Path(found.origin)
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    except OSError:
+        return None
 
 
 def config_hash(cfg) -> str:
@@ -280,6 +311,9 @@ class ShardStore:
             reasons=[r["end_reason"] for r in rows],
             touchdown=np.array([r["touchdown"] for r in rows], dtype=float) if "touchdown" in rows[0] else None,
             detections=[r.get("detections", []) for r in rows],
+            clipped_commands=np.array([r["clipped_commands"] for r in rows], dtype=np.int64)
+            if "clipped_commands" in rows[0]
+            else None,
             wall_s=float(head["wall_s"]),
             done=np.ones(len(rows), dtype=np.bool_),
             interrupted=False,
@@ -311,6 +345,8 @@ class ShardStore:
                 row["touchdown"] = [None if math.isnan(v) else v for v in res.touchdown[k].tolist()]
             if res.detections and res.detections[k]:  # what the run's controller learnt of its failures
                 row["detections"] = res.detections[k]
+            if res.clipped_commands is not None:  # a Python controller's clipped rotor commands
+                row["clipped_commands"] = int(res.clipped_commands[k])
             lines.append(json.dumps(row))
         _write_atomic(self._path(index), "\n".join(lines) + "\n")
 
@@ -374,9 +410,12 @@ def _merge(parts: dict, plan, n: int, wall_s: float, interrupted: bool, duration
     first = next(iter(parts.values()), None)
     touchdown = None if first is None or first.touchdown is None else np.full((n, first.touchdown.shape[1]), np.nan)
     detections: list = [[] for _ in range(n)]
+    clipped = None if first is None or first.clipped_commands is None else np.zeros(n, dtype=np.int64)
     for i, r in parts.items():
         a, b = plan[i]
         acc[a:b], done[a:b], reasons[a:b] = r.acc, r.done, r.reasons
+        if clipped is not None:
+            clipped[a:b] = r.clipped_commands
         if r.detections:
             detections[a:b] = r.detections
         if touchdown is not None:
@@ -394,6 +433,7 @@ def _merge(parts: dict, plan, n: int, wall_s: float, interrupted: bool, duration
         physics_share=sum(r.physics_share * r.wall_s for r in parts.values()) / walls if walls > 0 else 0.0,
         touchdown=touchdown,
         detections=detections,
+        clipped_commands=clipped,
     )
 
 

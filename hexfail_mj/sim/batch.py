@@ -25,7 +25,7 @@ from ..analysis.airframe import PAPER
 from ..analysis.controller import make_controller
 from ..analysis.failures import parse_detector
 from ..analysis.motors import rotor_indices
-from ..controllers import BUILTIN, controller_tables, is_builtin, switches
+from ..controllers import controller_tables, is_builtin, switches
 from ..core.batch_span import DATA_FIELDS, NOT_RUN, Chunk, batch_span, batch_span_address, pack_chunk
 from ..core.controllers import EXTERNAL
 from ..core.jit import CACHE_DIR, announce_compile
@@ -306,14 +306,16 @@ def run_batch(
     planner = Planner(p, K, setpoint, dt=dt)
     healthy = planner.controller((), np.ones(p.n_rotors), {})
     models = [parse_detector(s.detect) if s.detect else (detect, detect_delay_s) for s in scenarios]
+    if not switches(controller):  # 'none' never learns of a failure, whatever the detector
+        models = [("none", d) for _, d in models]
     simple = (
         not python
         and all(m != "residual" for m, _ in models)
         and all(all(f.kind == "total" and f.t_s == s.at_s for f in s.failure_list) for s in scenarios)
     )  # a Python controller stops for each detection, to be told of it (as in fly)
-    if not simple and controller in BUILTIN and controller != "paper":
-        raise ValueError("partial, stuck and sequential failures and the residual detector re-plan the paper's "
-                         f"controller: not {controller!r}")  # fmt: skip
+    if not simple and controller == "px4":
+        raise ValueError("partial, stuck and sequential failures and the residual detector need a re-plan that "
+                         f"PX4's allocation has not: not {controller!r}")  # fmt: skip
     delays = [round(d / dt) if switches(controller) and m != "none" else n_steps + 1 for m, d in models]
     kill = [int(round(s.at_s / dt)) for s in scenarios]
     if simple:  # total losses at one time (every controller): the failure configurations known in advance

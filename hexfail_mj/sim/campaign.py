@@ -71,7 +71,10 @@ class CampaignConfig:
     detect, kind, effectiveness_range, second_failure_window_s
         The detection models and the kinds of loss (:meth:`__post_init__`).
     controller : str
-        A compiled controller: ``"paper"``, ``"px4"`` or ``"none"`` (the same draws for each).
+        A compiled controller, ``"paper"``, ``"px4"`` or ``"none"``, or a Python one, ``"indi"`` or your
+        own ``"module:function"`` / ``"path/file.py:function"`` (per run, or batched;
+        :mod:`hexfail_mj.controllers`, :mod:`hexfail_mj.sim.user_batch`): the same draws for each. A
+        Python controller's file is in the campaign's hash (:func:`~hexfail_mj.cluster.shards.config_record`).
     px4_airmode : int
         PX4's MC_AIRMODE (0, 1 or 2) for ``controller="px4"``.
     land, descent_rate_m_s, land_after_s, noise, ground_effect
@@ -253,7 +256,9 @@ class CampaignResult:
     batch : the raw :class:`~hexfail_mj.sim.batch.BatchResult` (every run, in run-id order);
     run_ids : each kept run's index in the campaign's draw; shards : how the runs were sharded,
     loaded and flown (:class:`~hexfail_mj.cluster.shards.ShardedRun`); executor : where they flew;
-    detectors, detections : per run, the detection model's label and what it reported.
+    detectors, detections : per run, the detection model's label and what it reported;
+    clipped_commands : per run, a Python controller's rotor commands clipped to [0, omega_max] (control
+    steps x rotors; None for a compiled controller).
     """
 
     scenarios: list
@@ -269,6 +274,7 @@ class CampaignResult:
     run_ids: list = dataclasses.field(default_factory=list)
     shards: object = None
     executor: str = "in-process"
+    clipped_commands: list | None = None
 
     @property
     def interrupted(self) -> bool:
@@ -350,4 +356,5 @@ def run_campaign(
         run_ids=keep,
         shards=sharded,
         executor=executor.name,
+        clipped_commands=None if res.clipped_commands is None else [int(res.clipped_commands[i]) for i in keep],
     )

@@ -221,9 +221,8 @@ def fly_python(engine, ctl, n_steps: int, every: int, dt: float, progress=None):
             if live.size == 0:
                 break
             t = k * dt
-            changed = [i for i in live if not np.isnan(engine.changed_s[i])]
             tell = []
-            for i in changed:  # Spans.report: a changed report (its time aside) is told
+            for i in live[~np.isnan(engine.changed_s[live])]:  # Spans.report: a changed report (its time aside) is told
                 new = report_of(runs, i, float(engine.changed_s[i]))
                 engine.changed_s[i] = np.nan
                 if report_key(new) != report_key(told[i]):
