@@ -237,7 +237,9 @@ class ShardStore:
         }
         path = folder / "manifest.json"
         hint = f"give another {option}, or --fresh to discard them"
-        if path.exists() and not fresh:
+        # a manifest without a shard (a campaign that failed before its first shard ended: a Python
+        # controller's error, say) holds nothing to protect: it is written anew
+        if path.exists() and not fresh and any(folder.glob("shard-*.jsonl")):
             try:
                 there = json.loads(path.read_text())
                 there_size = int(there["shard_size"])
