@@ -17,6 +17,8 @@
    rendering and encoding.
 5. Analysis: all 63 failure sets classified, in process and as the
    ``analyze --all --json`` command (interpreter start and imports included).
+6. A user controller's campaign, per-run and batched, against the compiled one
+   (:mod:`hexfail_mj.bench_user`).
 
 Targets (docs/development.md): closed loop <= 1.3x the C loop, campaign >= 90 % of the
 ceiling, video <= 6 s, analysis < 1 s, a first fly with an empty cache <= 6x
@@ -33,6 +35,7 @@ import sys
 import tempfile
 import time
 
+from .bench_user import describe, user_campaign
 from .cli import ArgumentParser, UsageError, run
 
 __all__ = ["main", "build_parser"]
@@ -345,6 +348,7 @@ def _main(argv) -> int:
     res.update(compile_and_startup())
     res["campaign"] = campaign((32, 64) if args.quick else (256, 1024), max(1, reps // 2 + 1))
     res["campaign_octo"] = campaign((32,) if args.quick else (256,), max(1, reps // 2 + 1), 2.0, "octo-x", (1, 2))
+    res["user_campaign"] = user_campaign(16 if args.quick else 256, max(1, reps // 2 + 1))
     res["video"] = video()
     res["analysis_all_s"] = analysis(reps)
     if not args.quick:  # seconds for octo-x's 255 sets, minutes for the 4095 of 12 rotors
@@ -384,6 +388,7 @@ def _main(argv) -> int:
             f"{100 * c['ratio_flying']:.0f}% of Batch.step(nstep) flying ({c['ceiling_flying_sim_s_per_wall_s']:.0f}); "
             f"{100 * c['physics_share']:.0f}% of the time inside MuJoCo's batch calls"
         )
+    print(describe(res["user_campaign"]))
     print(
         f"video       : {v['total_s']:.2f} s = physics {v['physics_s']:.2f} + render {v['render_s']:.2f} "
         f"+ encode {v['encode_s']:.2f} ({v['frames']} frames 640x480; target <= 6 s)"

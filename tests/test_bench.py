@@ -27,6 +27,9 @@ def test_bench_quick_json_shape(capsys):
         "ceiling_flying_sim_s_per_wall_s",
     } <= set(out["campaign"][0])
     assert {"physics_s", "render_s", "encode_s", "total_s"} <= set(out["video"])
+    u = out["user_campaign"]  # a user controller's campaign, per run and batched, against the compiled one
+    assert u["n_runs"] == 16 and set(u["step_us"]) == {"paper", "per_run", "batched"}
+    assert {"per_run_vs_paper", "batched_vs_paper", "per_run_vs_batched"} <= set(u)
     assert out["video"]["frames"] == 301 and all(v > 0 for v in out["video"].values())
 
 
