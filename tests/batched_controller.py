@@ -76,3 +76,10 @@ def one_row_short(airframe, n_runs):
 @batched
 def no_command(airframe, n_runs):
     return object()
+
+
+def raising_when_told(failed, airframe):
+    """A per-run controller whose make fails on its first report of a failure."""
+    if failed:
+        raise ValueError(f"no mixer without motor {failed[0]}")
+    return lambda x, setpoint, t_s: np.full(airframe.n_rotors, 400.0)

@@ -2,6 +2,7 @@
 the same flights through ``fly``; their errors in one line; the controller's file in the campaign's hash."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -196,3 +197,22 @@ def test_the_controllers_file_is_in_the_campaigns_hash(tmp_path):
     assert config_hash(cfg) != h and shards_before is not None
     with pytest.raises(shards.ShardStoreError, match="controller_code"):
         ShardStore.open(tmp_path / "out", cfg, 2)
+
+
+def test_dask_workers_import_the_controller_file_and_report_its_errors(tmp_path, capsys, monkeypatch):
+    """On a local Dask cluster the workers import the controller by its path (given relative to here):
+    the healthy run's shard flies and is kept, the other's error is the in-process one, naming the
+    campaign's run (1, the first of its shard), the flight time and the user's line; exit 2."""
+    monkeypatch.chdir(HERE.parent)
+    line = next(i for i, t in enumerate(BATCHED.read_text().splitlines(), 1) if "no mixer without" in t)
+    out = tmp_path / "d"
+    argv = ["--fail", "none", "--fail", "1", "--runs", "1", "--duration", "0.5", "--kill-window", "0.1,0.2",
+            "--shard-size", "1", "--controller", "tests/batched_controller.py:raising_when_told", "--out", str(out)]
+    assert campaign.main(argv + ["--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert re.fullmatch(
+        r"python -m hexfail_mj\.campaign: error: --controller 'tests/batched_controller\.py:raising_when_told': "
+        rf"run 1: make raised at t = 0\.1\d\d s \(tests/batched_controller\.py:{line}\): ValueError: no mixer "
+        rf"without motor 1; the shards finished before it are kept in {re.escape(str(out / 'shards'))}\n", err), err
+    assert [f.name for f in (out / "shards").glob("shard-*")] == ["shard-000000.jsonl"]
+    assert not (out / "campaign.json").exists()

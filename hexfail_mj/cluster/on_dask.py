@@ -18,6 +18,12 @@ Workers must run the same hexfail_mj (each shard reports a digest of the
 code that decides a run's result, and a mismatch stops the campaign) and load
 the compiled core from their own numba cache: a worker whose cache is cold
 compiles once, on its first shard (``compiled`` in the shard's header).
+
+A Python controller of the user's (``--controller file.py:make``) is imported
+by each worker from the file's absolute path: the local cluster's workers
+share this machine's files (``--scheduler`` refuses a file: give an installed
+``module:function``). Its errors come back from the worker as a value and are
+raised here, the one line of an in-process campaign.
 """
 
 from __future__ import annotations
@@ -50,10 +56,12 @@ class SchedulerUnreachable(ClusterError):
 PROGRESS_EVERY_S = 0.5
 
 
-def fly_remote(cfg, scenarios, threads: int, index: int, token: str = ""):
+def fly_remote(cfg, scenarios, threads: int, index: int, token: str = "", first_run: int = 0):
     """The Dask task of shard ``index`` of campaign ``token``: fly ``scenarios`` of ``cfg``; returns the
     :class:`~hexfail_mj.sim.batch.BatchResult` and :func:`~hexfail_mj.cluster.shards.process_info`.
 
+    A Python controller's error (:class:`~hexfail_mj.controllers.ControllerError`) is returned, not
+    raised (no worker's error log): the result None, its line in the info's ``controller_error``.
     Logs the events ``start``, ``progress`` (the shard's fraction flown, every
     :data:`PROGRESS_EVERY_S` at most) and ``end`` on :data:`EVENT_TOPIC`.
     """
@@ -71,8 +79,14 @@ def fly_remote(cfg, scenarios, threads: int, index: int, token: str = ""):
             last[0] = time.monotonic()
             log("progress", fraction=frac)
 
+    from ..controllers import ControllerError
+
     log("start")
-    res = fly_shard(cfg, scenarios, threads, progress=progress)
+    try:
+        res = fly_shard(cfg, scenarios, threads, progress=progress, first_run=first_run)
+    except ControllerError as e:  # a Python controller's error: returned, for the client to show in one line
+        log("end")
+        return None, {**process_info(), "controller_error": str(e)}
     log("end")
     return res, process_info()
 
@@ -124,6 +138,7 @@ class OnDask:
 
     def __init__(self, cfg, workers: int = 0, scheduler: str | None = None, threads: int = 1):
         self.cfg, self.threads, self.workers, self.scheduler = _resolved(cfg), threads, workers, scheduler
+        self.spec = cfg.controller  # as the user gave it (the workers get the file's absolute path)
         self.host, self.client, self.futures, self.partial = None, None, {}, {}
         self.token = uuid.uuid4().hex[:8]
         self.name = scheduler or f"LocalCluster, {workers} worker{'s' if workers != 1 else ''}"
@@ -163,10 +178,10 @@ class OnDask:
 
         try:
             res, meta = fut.result()
-        except ControllerError:  # a Python controller raised in a run (one line naming its file and line)
-            raise
         except Exception as e:  # noqa: BLE001 - the task's own error, or KilledWorker after the retries
             raise ClusterError(f"shard {index}: {type(e).__name__}: {e}") from None
+        if "controller_error" in meta:  # a Python controller failed in a run: its one line, with the spec as given
+            raise ControllerError(meta["controller_error"].replace(repr(self.cfg.controller), repr(self.spec), 1))
         if meta["code"] != code_digest():
             raise ClusterError(
                 f"shard {index}: worker {meta['worker']} runs another hexfail_mj (code {meta['code']}, "
@@ -190,6 +205,7 @@ class OnDask:
                 self.threads,
                 i,
                 self.token,
+                a,
                 key=f"hexfail_mj-shard-{self.token}-{i}",
             )
             self.futures[fut] = i

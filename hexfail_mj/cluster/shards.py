@@ -142,7 +142,7 @@ def config_hash(cfg) -> str:
 
 
 #: Package sources that cannot change a run's result (rendering, this machinery, other commands).
-NOT_IN_DIGEST = ("viz", "cluster", "fly.py", "analyze.py", "reproduce.py", "bench.py", "compare.py")
+NOT_IN_DIGEST = ("viz", "cluster", "fly.py", "analyze.py", "reproduce.py", "bench.py", "bench_user.py", "compare.py")
 
 
 @lru_cache(maxsize=1)
@@ -354,7 +354,7 @@ class ShardStore:
 
 
 class InProcess:
-    """Fly the shards one after the other in this process, each on ``fly(scenarios, progress)``
+    """Fly the shards one after the other in this process, each on ``fly(scenarios, progress, first_run)``
     (:func:`hexfail_mj.sim.campaign.fly_shard`: MuJoCo's batch, on its threads)."""
 
     name = "in-process"
@@ -369,7 +369,7 @@ class InProcess:
         """Yield ``(index, result, meta)`` per shard; a shard that Ctrl-C (or ``report(runs flown
         in the shard)``) stopped comes with ``result.interrupted`` set and ends the iteration."""
         for i, (a, b) in todo:
-            res = self.fly(scenarios[a:b], lambda f, n=b - a: report(f * n))
+            res = self.fly(scenarios[a:b], lambda f, n=b - a: report(f * n), a)
             yield i, res, process_info()
             if res.interrupted:
                 return

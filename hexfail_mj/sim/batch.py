@@ -263,6 +263,7 @@ def run_batch(
     px4_airmode=0,
     conditions: Conditions | None = None,
     lqr: str = "paper",
+    first_run: int = 0,
 ) -> BatchResult:
     """Fly all scenarios with the compiled core in MuJoCo's batch, on ``threads`` threads (0: all cores).
 
@@ -287,6 +288,9 @@ def run_batch(
     ``conditions`` (:class:`Conditions`) sets the landing, sensors and ground effect of the runs.
     ``lqr``: the gain's design, the paper's or the actuator-aware one
     (:mod:`hexfail_mj.analysis.actuator_lqr`, designed on the nominal ``p``), as in a single flight.
+    ``controller`` may be a Python one (``indi``, ``module:function``, ``file.py:function``): the runs
+    then fly one control period per batch call (:mod:`hexfail_mj.sim.user_batch`); ``first_run``, the
+    campaign's id of the first scenario, numbers the runs its errors name.
     """
     p = p or PAPER
     N = len(scenarios)
@@ -302,7 +306,7 @@ def run_batch(
     if python:
         from .user_batch import controller_factory
 
-        ctl = controller_factory(controller, p, N, 1.0 / dt)  # ControllerError: one line
+        ctl = controller_factory(controller, p, N, 1.0 / dt, first_run)  # ControllerError: one line
     planner = Planner(p, K, setpoint, dt=dt)
     healthy = planner.controller((), np.ones(p.n_rotors), {})
     models = [parse_detector(s.detect) if s.detect else (detect, detect_delay_s) for s in scenarios]

@@ -229,9 +229,11 @@ def _draw_failures(cfg: CampaignConfig, failed, at: float, rng, timestep_s: floa
     return tuple(out)
 
 
-def fly_shard(cfg: CampaignConfig, scenarios, threads: int | None = None, progress=None) -> BatchResult:
+def fly_shard(cfg: CampaignConfig, scenarios, threads: int | None = None, progress=None, first_run: int = 0
+              ) -> BatchResult:  # fmt: skip
     """Fly some runs of campaign ``cfg`` (a shard; ``threads`` None: ``cfg.threads``): the one place
-    where a campaign's configuration becomes :func:`~hexfail_mj.sim.batch.run_batch`'s arguments."""
+    where a campaign's configuration becomes :func:`~hexfail_mj.sim.batch.run_batch`'s arguments.
+    ``first_run``: the campaign's id of the shard's first run (a Python controller's errors name it)."""
     threads = cfg.threads if threads is None else threads
     return run_batch(
         scenarios,
@@ -244,6 +246,7 @@ def fly_shard(cfg: CampaignConfig, scenarios, threads: int | None = None, progre
         px4_airmode=cfg.px4_airmode,
         conditions=Conditions(cfg.descent_rate_m_s, cfg.land_after_s, cfg.noise, cfg.ground_effect),
         lqr=cfg.lqr,
+        first_run=first_run,
     )
 
 
@@ -322,7 +325,7 @@ def run_campaign(
 
         executor = OnDask(cfg, workers=workers, scheduler=scheduler, threads=cfg.threads or 1)
     else:
-        executor = InProcess(lambda scen, prog: fly_shard(cfg, scen, progress=prog))
+        executor = InProcess(lambda scen, prog, first=0: fly_shard(cfg, scen, progress=prog, first_run=first))
     sharded = fly_shards(scenarios, executor, size=size, duration_s=cfg.duration_s, store=store, progress=progress)
     res = sharded.batch
     metrics = [None] * len(scenarios)

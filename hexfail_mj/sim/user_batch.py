@@ -42,8 +42,8 @@ def _with_run(e: ControllerError, spec: str, runs: str) -> ControllerError:
     return ControllerError(f"{head}{runs}: {text[len(head) :]}" if text.startswith(head) else f"{runs}: {text}")
 
 
-def _runs_text(runs) -> str:
-    shown = ", ".join(str(int(i)) for i in runs[:5])
+def _runs_text(runs, first: int = 0) -> str:
+    shown = ", ".join(str(int(i) + first) for i in runs[:5])
     return f"run{'s' if len(runs) > 1 else ''} {shown}{', ...' if len(runs) > 5 else ''}"
 
 
@@ -51,8 +51,8 @@ class PerRun:
     """The per-run form: one :class:`~hexfail_mj.sim.external.UserController` per run (``make`` called
     for each run, again each time its report changes; ``command`` once per run and control step)."""
 
-    def __init__(self, make, spec: str, airframe, n_runs: int):
-        self.spec, self.n = spec, airframe.n_rotors
+    def __init__(self, make, spec: str, airframe, n_runs: int, first_run: int = 0):
+        self.spec, self.n, self.first = spec, airframe.n_rotors, first_run
         self.users = [UserController(make, spec, airframe) for _ in range(n_runs)]
 
     @property
@@ -68,7 +68,7 @@ class PerRun:
             try:
                 self.users[i].configure(r, t_s)
             except ControllerError as e:
-                raise _with_run(e, self.spec, f"run {i}") from None
+                raise _with_run(e, self.spec, f"run {i + self.first}") from None
 
     def command(self, runs, X, SP, t_s: float, IMU=None) -> np.ndarray:
         out = np.empty((len(runs), self.n))
@@ -77,7 +77,7 @@ class PerRun:
             try:
                 out[j] = u.command(X[j].copy(), SP[j].copy(), t_s, IMU[j].copy() if u.imu else None)
             except ControllerError as e:
-                raise _with_run(e, self.spec, f"run {i}") from None
+                raise _with_run(e, self.spec, f"run {i + self.first}") from None
         return out
 
 
@@ -89,9 +89,9 @@ class BatchedController(UserController):
     a :class:`~hexfail_mj.sim.external.UserController`'s; ``clipped_runs``: per run, the rotor commands
     outside [0, omega_max]. :meth:`configure` and :meth:`command` fly it as run 0 of one flight (``fly``)."""
 
-    def __init__(self, make_batch, spec: str, airframe, n_runs: int = 1):
+    def __init__(self, make_batch, spec: str, airframe, n_runs: int = 1, first_run: int = 0):
         super().__init__(make_batch, spec, airframe)
-        self.n_runs = n_runs
+        self.n_runs, self.first = n_runs, first_run
         self.clipped_runs = np.zeros(n_runs, dtype=np.int64)
         try:
             ctl = make_batch(airframe, n_runs)
@@ -128,7 +128,9 @@ class BatchedController(UserController):
         try:
             self.ctl.report(runs.copy(), list(reports))
         except Exception as e:  # noqa: BLE001
-            raise _with_run(self._fail("report raised", t_s, self.ctl.report, e), self.spec, _runs_text(runs)) from None
+            raise _with_run(
+                self._fail("report raised", t_s, self.ctl.report, e), self.spec, _runs_text(runs, self.first)
+            ) from None
 
     def command_runs(self, runs, X, SP, t_s: float, IMU=None) -> np.ndarray:
         """The rotor speeds (M, n) [rad/s] of live runs ``runs`` (M,) for their states X (M, 12) and
@@ -138,7 +140,9 @@ class BatchedController(UserController):
         try:
             out = self.ctl.command(*args, imu=IMU.copy()) if self.imu else self.ctl.command(*args)
         except Exception as e:  # noqa: BLE001 - a user's command may fail in any way
-            raise _with_run(self._fail("command raised", t_s, self.fn, e), self.spec, _runs_text(runs)) from None
+            raise _with_run(
+                self._fail("command raised", t_s, self.fn, e), self.spec, _runs_text(runs, self.first)
+            ) from None
         M, n = len(runs), self.n
         try:
             omega = np.asarray(out, dtype=float)
@@ -153,7 +157,7 @@ class BatchedController(UserController):
             j, m = bad[0]
             e = self._fail(f"command returned {omega[j, m]} for motor {m + 1}, expected finite rotor speeds [rad/s]",
                            t_s, self.fn)  # fmt: skip
-            raise _with_run(e, self.spec, f"run {runs[j]}") from None
+            raise _with_run(e, self.spec, f"run {runs[j] + self.first}") from None
         self.clipped_runs[runs] += np.count_nonzero((omega < 0.0) | (omega > self.omega_max), axis=1)
         self.clipped = int(self.clipped_runs.sum())
         return omega
@@ -192,13 +196,14 @@ def load_factory(spec: str, control_rate_hz: float = 1000.0):
     return load_controller(spec)
 
 
-def controller_factory(spec: str, airframe, n_runs: int, control_rate_hz: float = 1000.0):
+def controller_factory(spec: str, airframe, n_runs: int, control_rate_hz: float = 1000.0, first_run: int = 0):
     """The campaign's Python controller named ``spec`` for ``n_runs`` runs: the batched form if its
-    function is a batched factory, else the per-run form."""
+    function is a batched factory, else the per-run form; ``first_run``: the campaign's id of run 0
+    (for the errors)."""
     make = load_factory(spec, control_rate_hz)
     if is_batched(make):
-        return _Batch(BatchedController(make, spec, airframe, n_runs))
-    return PerRun(make, spec, airframe, n_runs)
+        return _Batch(BatchedController(make, spec, airframe, n_runs, first_run))
+    return PerRun(make, spec, airframe, n_runs, first_run)
 
 
 def fly_python(engine, ctl, n_steps: int, every: int, dt: float, progress=None):
