@@ -216,3 +216,19 @@ def test_dask_workers_import_the_controller_file_and_report_its_errors(tmp_path,
         rf"without motor 1; the shards finished before it are kept in {re.escape(str(out / 'shards'))}\n", err), err
     assert [f.name for f in (out / "shards").glob("shard-*")] == ["shard-000000.jsonl"]
     assert not (out / "campaign.json").exists()
+
+
+def test_clipped_commands_are_counted_per_run(tmp_path, capsys):
+    """A controller commanding motor 6 below 0 and motor 5 above omega_max: each run's clipped rotor
+    commands in runs.csv, their sum in campaign.json, each equal to fly's count of the same run."""
+    out = tmp_path / "k"
+    argv = ["--fail", "none", "--runs", "2", "--duration", "0.3", "--controller", f"{HERE / 'user_controller.py'}:negative",
+            "--out", str(out), "--json"]  # fmt: skip
+    assert campaign.main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)
+    lines = (out / "runs.csv").read_text().splitlines()
+    assert lines[0].endswith(",clipped_commands")
+    counts = [int(t.rsplit(",", 1)[1]) for t in lines[1:]]
+    cfg = campaign._parse(argv)[0]
+    assert counts == [_fly_run(cfg, s).clipped_commands for s in draw_scenarios(cfg)]
+    assert counts[0] > 0 and summary["clipped_commands"] == sum(counts)

@@ -165,6 +165,8 @@ def summary_record(cfg, result, rate: float | None, rate_of: str | None) -> dict
         "second_failure_window_s": cfg.second_failure_window_s,
         "torque_spread_nm": cfg.torque_spread_nm,
         "controller": cfg.controller,
+        # a Python controller's rotor commands clipped to [0, omega_max], all kept runs (runs.csv: per run)
+        "clipped_commands": None if result.clipped_commands is None else sum(result.clipped_commands),
         "lqr": cfg.lqr,
         "px4_airmode": cfg.px4_airmode if cfg.controller == "px4" else None,
         "land": cfg.land,
@@ -200,6 +202,9 @@ def runs_csv(cfg, result) -> str:
     general = general or any(isinstance(f, str) for f in cfg.sets)
     if general:
         run_lines[0] += ",detector,failures"
+    clipped = result.clipped_commands  # a Python controller's, per run
+    if clipped is not None:
+        run_lines[0] += ",clipped_commands"
     labels = result.detectors or [""] * len(scenarios)
     for j, (n, s, m, r, v) in enumerate(zip(result.run_ids, scenarios, metrics, reasons, result.verdicts, strict=True)):
         extra = [result.landings[j][k] for k in land_keys]
@@ -209,6 +214,7 @@ def runs_csv(cfg, result) -> str:
                 + ["" if x is None else repr(float(x)) for x in m.values()]
                 + ["" if x is None else (x if isinstance(x, str) else repr(float(x))) for x in extra]
                 + ([labels[j], format_failures(s.failure_list).replace(",", " ")] if general else [])
+                + ([str(clipped[j])] if clipped is not None else [])
             )
         )
     return "\n".join(run_lines) + "\n"
