@@ -222,8 +222,8 @@ def test_clipped_commands_are_counted_per_run(tmp_path, capsys):
     """A controller commanding motor 6 below 0 and motor 5 above omega_max: each run's clipped rotor
     commands in runs.csv, their sum in campaign.json, each equal to fly's count of the same run."""
     out = tmp_path / "k"
-    argv = ["--fail", "none", "--runs", "2", "--duration", "0.3", "--controller", f"{HERE / 'user_controller.py'}:negative",
-            "--out", str(out), "--json"]  # fmt: skip
+    argv = ["--fail", "none", "--runs", "2", "--duration", "0.3", "--out", str(out), "--json",
+            "--controller", f"{HERE / 'user_controller.py'}:negative"]  # fmt: skip
     assert campaign.main(argv) == 0
     summary = json.loads(capsys.readouterr().out)
     lines = (out / "runs.csv").read_text().splitlines()
