@@ -13,7 +13,7 @@ from hexfail_mj.controllers import Report, load_controller
 from hexfail_mj.env.hexfail import HexFailEnv
 from hexfail_mj.fly import main as fly_main
 from hexfail_mj.results.metrics import flight_metrics
-from hexfail_mj.sim.flight import FlightConfig, FlightConfigError, fly
+from hexfail_mj.sim.flight import FlightConfig, fly
 from hexfail_mj.sim.noise import DEFAULT
 
 HERE = Path(__file__).parent
@@ -38,8 +38,9 @@ def _line(text: str) -> int:
 def _pair(**kw):
     """The compiled paper controller and the user's numpy paper law on the same flight."""
     CALLS["make"].clear()
-    ref = fly(FlightConfig(**BASE, **kw))
-    rec = fly(FlightConfig(controller=_user(), **BASE, **kw))
+    kw = {**BASE, **kw}
+    ref = fly(FlightConfig(**kw))
+    rec = fly(FlightConfig(controller=_user(), **kw))
     return ref, rec, list(CALLS["make"])
 
 
@@ -177,11 +178,6 @@ def test_the_module_is_imported_once(tmp_path, capsys):
     capsys.readouterr()
 
 
-def test_px4_still_refuses_what_it_cannot_replan():
-    with pytest.raises(FlightConfigError, match="PX4's allocation has not"):
-        FlightConfig(controller="px4", failures="2:0.5").validate()
-
-
 def test_none_flies_partial_failures_without_learning():
     """controller none flies a partial failure and the residual detector's flight, told of nothing."""
     rec = fly(FlightConfig(controller="none", failures="2:0.5", detect="residual", **BASE))
@@ -250,3 +246,41 @@ def test_env_errors_are_worded_for_the_api():
         HexFailEnv(fail="1,9")
     with pytest.raises(ValueError, match=r"^fail='2:1.5': "):
         HexFailEnv(fail="2:1.5")
+
+
+@pytest.mark.parametrize("fail, noise", [("1", DEFAULT), ("2:0.4", None)])
+def test_paper_law_with_the_residual_detector_under_noise_and_for_a_partial_failure(fail, noise):
+    """The residual detector's reports: motor 1 lost under --noise default (found from the noisy IMU; a
+    partial loss is not found under this noise within the flight), motor 2 at 40 % without noise. The
+    user's paper law, given the estimate and those reports, flies the compiled paper controller's flight to
+    round-off, and is told what the detector found (for the partial loss its estimated eta, not the true 0.4)."""
+    ref, rec, makes = _pair(failures=fail, detect="residual", noise=noise, duration_s=1.0)
+    np.testing.assert_allclose(rec.x, ref.x, atol=1e-8)
+    assert len(rec.detections) == len(ref.detections) == 1 and len(makes) == 2
+    mine, theirs = rec.detections[0], ref.detections[0]
+    assert {k: v for k, v in mine.items() if k != "effectiveness"} == {k: v for k, v in theirs.items()
+                                                                       if k != "effectiveness"}  # fmt: skip
+    np.testing.assert_allclose(mine["effectiveness"], theirs["effectiveness"], rtol=1e-12)
+    found = rec.detections[0]
+    assert makes[1] == tuple(found["motors"]) == (int(fail[0]),)
+    assert makes[1].effectiveness == tuple(found["effectiveness"]) and makes[1].t_s == found["t_s"] > 0.3
+    if noise is None:
+        assert makes[1].kinds == ("partial",) and makes[1].effectiveness[0] != 0.4
+        assert makes[1].effectiveness[0] == pytest.approx(0.4, abs=0.1)
+    else:
+        assert makes[1].kinds == ("total",) and rec.controller_input == "estimate"
+
+
+def test_report_is_a_tuple_of_motor_numbers_with_the_estimates():
+    """A Report compares, iterates and tests membership as the tuple of motor numbers that make used to get;
+    its estimates travel with it, through pickling too (a campaign's worker processes)."""
+    import pickle
+
+    r = Report((2, 4), (0.5, 1.0), ("partial", "stuck"), 1.25, (None, 812.0))
+    assert r == (2, 4) and 4 in r and len(r) == 2 and tuple(m - 1 for m in r) == (1, 3)
+    back = pickle.loads(pickle.dumps(r))
+    assert (back, back.effectiveness, back.kinds, back.t_s, back.held_rad_s) == (
+        (2, 4), (0.5, 1.0), ("partial", "stuck"), 1.25, (None, 812.0))
+    assert Report() == () and Report().t_s is None and Report((1,)).kinds == ("total",)
+    with pytest.raises(ValueError, match="kinds are total, partial, stuck"):
+        Report((1,), (0.5,), ("weak",))

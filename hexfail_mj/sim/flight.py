@@ -43,7 +43,16 @@ from ..analysis.failures import Failure, FailureSpecError, parse_detector, parse
 from ..analysis.lqr import design_lqr
 from ..analysis.motors import motor_numbers, rotor_indices
 from ..analysis.sampling import sampled_spectral_radius, slowest_stable_rate
-from ..controllers import AIRMODES, BUILTIN, PYTHON_BUILTIN, controller_tables, is_builtin, load_controller, switches
+from ..controllers import (
+    AIRMODES,
+    BUILTIN,
+    PYTHON_BUILTIN,
+    controller_tables,
+    is_builtin,
+    load_controller,
+    px4_tables,
+    switches,
+)
 from ..core.jit import announce_compile
 from ..core.libmujoco import timers_off
 from ..core.loops import NEEDS_PLAN, Record, fly_loop, fly_span, run_span
@@ -156,7 +165,8 @@ class FlightConfig:
         Not in the paper; 0 by default, drawn per run by campaigns.
     controller : str
         ``"paper"`` (default), ``"px4"``, ``"none"`` or ``"module:function"``,
-        a Python controller of your own (:mod:`hexfail_mj.controllers`).
+        a Python controller of your own (:mod:`hexfail_mj.controllers`: it reads the estimate under
+        ``noise``, and is told what ``detect`` reports, for every failure kind).
     px4_airmode : int
         PX4's MC_AIRMODE (0, 1, 2) for ``controller="px4"``.
     land : bool
@@ -261,8 +271,9 @@ class FlightConfig:
 
     @property
     def simple_failures(self) -> bool:
-        """Total losses at one time, learnt by the oracle or never: what every controller flies (the
-        failure configuration known in advance). Anything else re-plans the paper's controller in the loop."""
+        """Total losses at one time, learnt by the oracle or never: a compiled controller flies them with
+        the failure configuration known in advance. Anything else stops the loop at each detection: a
+        re-plan (paper, px4) or a report to a Python controller (which is told of every failure so)."""
         fails = self.failure_list
         return self.detect != "residual" and all(f.kind == "total" and f.t_s == self.at_s for f in fails)
 
@@ -320,13 +331,6 @@ class FlightConfig:
             )
         if not _finite(self.at_s) or self.at_s < 0:
             raise FlightConfigError("at_s", self.at_s, "must be a finite number >= 0")
-        if not self.simple_failures and self.controller == "px4":
-            raise FlightConfigError(
-                "controller",
-                self.controller,
-                "partial, stuck and sequential losses, and the residual model, need a re-plan that PX4's "
-                "allocation has not: use 'paper', 'none' or your own in Python (module:function)",
-            )
         for f in self.failures:
             if f.t_s > last:
                 raise FlightConfigError(
@@ -708,6 +712,9 @@ class FlightSetup:
         """Plan run 0 at step k (the loop returned NEEDS_PLAN there): a new row of the tables in ``tail``."""
         cfg, runs = self.cfg, self.tail[2]
         tab, c, found = self.planner.plan(0, k, runs, self.tail[0], self.failures, cfg.detect, cfg.detect_delay_s)
+        if cfg.controller == "px4":  # PX4's allocation without the motors believed lost or stuck (a new row)
+            mix = px4_tables([c.trim.failed], cfg.airframe, cfg.px4_airmode).mix
+            tab = tab._replace(px4=tab.px4._replace(mix=np.ascontiguousarray(np.concatenate([tab.px4.mix, mix]))))
         self.tail = (tab,) + self.tail[1:]
         self.plans.append((k, c))
         self.detections.append(found)
@@ -818,7 +825,10 @@ def finish_flight(fs: FlightSetup, j: int, reason: int, steps: int, loop_wall_s:
             if k_f <= steps:
                 events.append((k_f * dt, "kill", ",".join(_item(f) for f in fs.failures if f.t_s == t_f)))
         for k_plan, c in fs.plans:
-            events.append((k_plan * dt, "switch", f"{c.trim.yaw} trim, {c.allocation.kind}"))
+            text = f"{c.trim.yaw} trim, {c.allocation.kind}"
+            if cfg.controller == "px4":
+                text = f"PX4 allocation without motor(s) {','.join(str(i + 1) for i in c.trim.failed) or 'none'}"
+            events.append((k_plan * dt, "switch", text))
         for k_told, report in fs.reports:  # a Python controller told of the detector's report
             told = ",".join(f"{m}:{k if k != 'partial' else f'{e:.3g}'}"
                             for m, e, k in zip(report, report.effectiveness, report.kinds, strict=True))  # fmt: skip
