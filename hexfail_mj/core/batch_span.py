@@ -10,10 +10,11 @@ plan (``NEEDS_PLAN``), returns earlier; ``k``, ``reason`` and ``done`` tell
 the caller where each run is. A campaign of a Python controller (kind
 EXTERNAL, :mod:`hexfail_mj.sim.user_batch`) calls it once per control period
 with ``start`` set: each run flies the period its command was written for,
-then starts the next control step (:func:`start_run`, what a single flight's
-:func:`~hexfail_mj.core.loops.span_start` does: events, state, setpoint, IMU
-sample, estimate, residual detector), so that Python reads every run's state
-for the next command.
+then starts the next control step
+(:func:`~hexfail_mj.core.loops.control_start`, what a single flight's
+:func:`~hexfail_mj.core.loops.span_start` does for run 0: events, state,
+setpoint, IMU sample, estimate, residual detector), so that Python reads every
+run's state for the next command.
 """
 
 from __future__ import annotations
@@ -25,17 +26,12 @@ import numpy as np
 from numba import types
 from numba.extending import intrinsic
 
-from .detector import detect
 from .jit import kernel
-from .landing import setpoint_now
 from .libmujoco import mj_step1
-from .loops import NEEDS_PLAN, run_span
+from .loops import NEEDS_PLAN, control_start, run_span
 from .packing import f64_view, fingerprint, load_word, pack, unpacker
-from .sensors import imu_sample, sense
-from .state import paper_state, rotation
-from .step import apply_events
 
-__all__ = ["Chunk", "NOT_RUN", "DATA_FIELDS", "batch_span_address", "pack_chunk", "start_run"]
+__all__ = ["Chunk", "NOT_RUN", "DATA_FIELDS", "batch_span_address", "pack_chunk"]
 
 #: ``reason`` of a run the last call did not fly (set by the caller before each call).
 NOT_RUN = -2
@@ -55,7 +51,7 @@ class Chunk(NamedTuple):
     arguments; ctrlrange (N, nu, 2): each run's actuator ranges (a killed
     motor's closed); k (N,): each run's next step; reason (N,): how its last
     call ended (0, an end reason, NEEDS_PLAN or NOT_RUN); done (N,); start: after a run reaches k1
-    (not its end), start its control step k1 (:func:`start_run`; a Python controller's campaign).
+    (not its end), start its control step k1 (:func:`~.loops.control_start`; a Python controller's campaign).
     """
 
     check: int
@@ -92,36 +88,6 @@ def _compiled_check(typingctx):
     return types.int64(), codegen
 
 
-@kernel(inline=True)
-def start_run(i, k, pl, runs, qpos, qvel, ctrlrange, act, hover):
-    """Before run i's control step k (kind EXTERNAL): :func:`~hexfail_mj.core.loops.span_start` of run i,
-    the front half of its control step, so that Python reads what the controller reads.
-
-    Applies the events due at k; computes the paper state into ``runs.x[i]`` and the setpoint into
-    ``runs.sp[i]``; samples the IMU into ``runs.imu[i]`` (and the estimate into ``runs.xhat[i]`` with
-    the sensor model on) and runs the residual detector when it is on, once per step. Returns the
-    run's configuration, or NEEDS_PLAN when it waits for a detection to be taken (then call it again
-    at the same k, after Python cleared ``runs.plan_req[i]``)."""
-    apply_events(i, k, pl.spin, runs, ctrlrange, act)
-    if runs.plan_req[i]:
-        return NEEDS_PLAN
-    R, x, det = runs.R[i], runs.x[i], runs.det
-    rotation(qpos, R)
-    paper_state(qpos, qvel, R, x)
-    setpoint_now(i, k, pl.dt, hover, runs)
-    if det.k_last[i] != k:  # this step's sample is not taken yet
-        if pl.sensors.on:
-            sense(i, k, pl.sensors, pl.every, pl.period, runs, qvel, R, x)
-        else:
-            imu_sample(i, k, pl.sensors, pl.period, runs, qvel, R)  # the true rates and specific force
-        if det.on[i] and detect(i, k, det, runs.imu[i], runs.omega_cmd[i], pl.period):
-            runs.plan_req[i] = 1
-        det.k_last[i] = k  # the control step at k: no second sample, no second detector update
-        if runs.plan_req[i]:
-            return NEEDS_PLAN
-    return runs.config[i]
-
-
 @kernel(python=True)
 def batch_span(m, d, sim, arg):
     """Fly run ``sim`` (MuJoCo model ``m``, data ``d``) from step k[sim] to k1 of the Chunk at ``arg``."""
@@ -143,7 +109,7 @@ def batch_span(m, d, sim, arg):
     c.reason[i] = reason
     c.done[i] = reason > 0 or (reason == 0 and c.k1 > c.n_steps)
     if c.start and reason == 0 and c.k1 <= c.n_steps:
-        if start_run(i, c.k1, c.pl, c.runs, qpos, qvel, c.ctrlrange[i], c.act, c.tab.setpoint) == NEEDS_PLAN:
+        if control_start(i, c.k1, c.pl, c.runs, qpos, qvel, c.ctrlrange[i], c.act, c.tab.setpoint) == NEEDS_PLAN:
             c.reason[i] = NEEDS_PLAN  # a detection to take before the command (k[i] = k1)
 
 

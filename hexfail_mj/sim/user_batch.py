@@ -5,7 +5,7 @@ control step. :func:`fly_python` flies a campaign's runs in lockstep: one
 ``mjb_apply`` call per control period flies every live run on MuJoCo's
 threads (:func:`~hexfail_mj.core.batch_span.batch_span` with ``start``: the
 period its command was written for, then the front half of its next control
-step, :func:`~hexfail_mj.core.batch_span.start_run`: events, state, setpoint,
+step, :func:`~hexfail_mj.core.loops.control_start`: events, state, setpoint,
 IMU sample, estimate, residual detector). A run whose detector reports stops
 there; its detection is taken in Python
 (:func:`~hexfail_mj.sim.replan.take_detection`) and the run starts that step
