@@ -232,3 +232,13 @@ def test_clipped_commands_are_counted_per_run(tmp_path, capsys):
     cfg = campaign._parse(argv)[0]
     assert counts == [_fly_run(cfg, s).clipped_commands for s in draw_scenarios(cfg)]
     assert counts[0] > 0 and summary["clipped_commands"] == sum(counts)
+
+
+def test_indi_campaign_keeps_one_controller_per_run():
+    """``--controller indi`` (a Python built-in whose filters are a flight's) flies each run with a
+    controller of its own: each run is fly's (before, one factory for all runs mixed their filters)."""
+    cfg = CampaignConfig(sets=((1,),), runs=2, seed=1, duration_s=1.0, kill_window_s=(0.3, 0.5), controller="indi")
+    scen = draw_scenarios(cfg)
+    res = fly_shard(cfg, scen, threads=2)
+    for i, s in enumerate(scen):
+        np.testing.assert_array_equal(res.acc[i], _fly_run(cfg, s).acc)

@@ -52,8 +52,11 @@ class PerRun:
     for each run, again each time its report changes; ``command`` once per run and control step)."""
 
     def __init__(self, make, spec: str, airframe, n_runs: int, first_run: int = 0):
+        """``make``: the factory, or a function of no argument giving each run its own (``indi``: its
+        filters are the flight's)."""
         self.spec, self.n, self.first = spec, airframe.n_rotors, first_run
-        self.users = [UserController(make, spec, airframe) for _ in range(n_runs)]
+        makes = [make() for _ in range(n_runs)] if getattr(make, "per_flight", False) else [make] * n_runs
+        self.users = [UserController(m, spec, airframe) for m in makes]
 
     @property
     def imu(self) -> bool:
@@ -188,11 +191,16 @@ class _Batch:
 
 
 def load_factory(spec: str, control_rate_hz: float = 1000.0):
-    """The factory a controller spec names (``module:function``, ``file.py:function``; ``indi``)."""
-    if spec == "indi":
+    """The factory a controller spec names (``module:function``, ``file.py:function``; ``indi``: a function
+    giving a fresh factory per run, marked ``per_flight``)."""
+    if spec == "indi":  # a fresh INDI factory per flight (its filters' state)
         from ..allocators.indi import make_indi
 
-        return make_indi(control_rate_hz)
+        def fresh():
+            return make_indi(control_rate_hz)
+
+        fresh.per_flight = True
+        return fresh
     return load_controller(spec)
 
 
