@@ -16,6 +16,14 @@ Example::
 
     python -m hexfail_mj.campaign --fail all --runs 10000 --workers 2 --out big/   # resumable
     python -m hexfail_mj.campaign --fail all --runs 10000 --scheduler tcp://scheduler:8786 --out big/
+    python -m hexfail_mj.campaign --fail 1 --fail 2:0.5 --runs 200 --controller examples/pd_batched.py:make_batch
+
+``--controller`` may be a Python controller of your own (``module:function``,
+``file.py:function``; per run, or batched: :mod:`hexfail_mj.controllers`,
+docs/controllers.md): each run then flies as ``fly`` flies its scenario, one
+control period per call of MuJoCo's batch (:mod:`hexfail_mj.sim.user_batch`);
+an error in it stops the campaign with one line naming its file and line, the
+run and the flight time (exit 2).
 
 The runs are drawn once from ``--seed`` and flown in shards of
 ``--shard-size`` runs (:mod:`hexfail_mj.cluster.shards`): in this process, on
