@@ -165,6 +165,15 @@ def test_campaign_errors_of_a_user_controller(tmp_path, capsys):
         assert err.startswith(f"python -m hexfail_mj.campaign: error: --controller '{BATCHED}:{name}': ")
         assert message in err and err.count("\n") == 1, err
         assert not (out / "campaign.json").exists()
+    # fly flies the batched form as one flight: its line names no run
+    from hexfail_mj.fly import main as fly_main
+
+    assert fly_main(["--controller", f"{BATCHED}:raising", "--fail", "1", "--duration", "0.5", "--at", "0.1",
+                     "--no-video", "--json"]) == 2  # fmt: skip
+    assert capsys.readouterr().err == (
+        f"python -m hexfail_mj.fly: error: --controller '{BATCHED}:raising': command raised at t = 0.2 s "
+        f"(tests/batched_controller.py:{bline}): IndexError: index 99 is out of bounds for axis 1 with size 12\n"
+    )
     # the controller fixed, the same folder: flown (the failed campaign left no shard to resume)
     assert campaign.main(base + ["--controller", f"{BATCHED}:paper_law", "--out", str(out)]) == 0
     capsys.readouterr()

@@ -92,9 +92,9 @@ class BatchedController(UserController):
     a :class:`~hexfail_mj.sim.external.UserController`'s; ``clipped_runs``: per run, the rotor commands
     outside [0, omega_max]. :meth:`configure` and :meth:`command` fly it as run 0 of one flight (``fly``)."""
 
-    def __init__(self, make_batch, spec: str, airframe, n_runs: int = 1, first_run: int = 0):
+    def __init__(self, make_batch, spec: str, airframe, n_runs: int = 1, first_run: int = 0, campaign: bool = False):
         super().__init__(make_batch, spec, airframe)
-        self.n_runs, self.first = n_runs, first_run
+        self.n_runs, self.first, self.campaign = n_runs, first_run, campaign
         self.clipped_runs = np.zeros(n_runs, dtype=np.int64)
         try:
             ctl = make_batch(airframe, n_runs)
@@ -131,8 +131,8 @@ class BatchedController(UserController):
         try:
             self.ctl.report(runs.copy(), list(reports))
         except Exception as e:  # noqa: BLE001
-            raise _with_run(
-                self._fail("report raised", t_s, self.ctl.report, e), self.spec, _runs_text(runs, self.first)
+            raise self._named(
+                self._fail("report raised", t_s, self.ctl.report, e), _runs_text(runs, self.first)
             ) from None
 
     def command_runs(self, runs, X, SP, t_s: float, IMU=None) -> np.ndarray:
@@ -143,9 +143,7 @@ class BatchedController(UserController):
         try:
             out = self.ctl.command(*args, imu=IMU.copy()) if self.imu else self.ctl.command(*args)
         except Exception as e:  # noqa: BLE001 - a user's command may fail in any way
-            raise _with_run(
-                self._fail("command raised", t_s, self.fn, e), self.spec, _runs_text(runs, self.first)
-            ) from None
+            raise self._named(self._fail("command raised", t_s, self.fn, e), _runs_text(runs, self.first)) from None
         M, n = len(runs), self.n
         try:
             omega = np.asarray(out, dtype=float)
@@ -160,10 +158,14 @@ class BatchedController(UserController):
             j, m = bad[0]
             e = self._fail(f"command returned {omega[j, m]} for motor {m + 1}, expected finite rotor speeds [rad/s]",
                            t_s, self.fn)  # fmt: skip
-            raise _with_run(e, self.spec, f"run {runs[j] + self.first}") from None
+            raise self._named(e, f"run {runs[j] + self.first}") from None
         self.clipped_runs[runs] += np.count_nonzero((omega < 0.0) | (omega > self.omega_max), axis=1)
         self.clipped = int(self.clipped_runs.sum())
         return omega
+
+    def _named(self, e: ControllerError, runs: str) -> ControllerError:
+        """A campaign's error names its run(s); a single flight's (``fly``) has none to name."""
+        return _with_run(e, self.spec, runs) if self.campaign else e
 
     # one flight (fly): run 0, with UserController's calls
     def configure(self, report, t_s: float) -> None:
@@ -210,7 +212,7 @@ def controller_factory(spec: str, airframe, n_runs: int, control_rate_hz: float 
     (for the errors)."""
     make = load_factory(spec, control_rate_hz)
     if is_batched(make):
-        return _Batch(BatchedController(make, spec, airframe, n_runs, first_run))
+        return _Batch(BatchedController(make, spec, airframe, n_runs, first_run, campaign=True))
     return PerRun(make, spec, airframe, n_runs, first_run)
 
 
