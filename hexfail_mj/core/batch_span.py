@@ -7,7 +7,14 @@ next step ``k[sim]`` to the chunk's end ``k1`` in the run's own ``mjData``:
 the same loop, control step and plant terms as a single flight, without
 Python or a synchronisation between steps. A run that ends, or stops for a
 plan (``NEEDS_PLAN``), returns earlier; ``k``, ``reason`` and ``done`` tell
-the caller where each run is.
+the caller where each run is. A campaign of a Python controller (kind
+EXTERNAL, :mod:`hexfail_mj.sim.user_batch`) calls it once per control period
+with ``start`` set: each run flies the period its command was written for,
+then starts the next control step
+(:func:`~hexfail_mj.core.loops.control_start`, what a single flight's
+:func:`~hexfail_mj.core.loops.span_start` does for run 0: events, state,
+setpoint, IMU sample, estimate, residual detector), so that Python reads every
+run's state for the next command.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ from numba.extending import intrinsic
 
 from .jit import kernel
 from .libmujoco import mj_step1
-from .loops import run_span
+from .loops import NEEDS_PLAN, control_start, run_span
 from .packing import f64_view, fingerprint, load_word, pack, unpacker
 
 __all__ = ["Chunk", "NOT_RUN", "DATA_FIELDS", "batch_span_address", "pack_chunk"]
@@ -43,7 +50,8 @@ class Chunk(NamedTuple):
     first dof; tab ... rec, act, contact_sensors: :func:`run_span`'s
     arguments; ctrlrange (N, nu, 2): each run's actuator ranges (a killed
     motor's closed); k (N,): each run's next step; reason (N,): how its last
-    call ended (0, an end reason, NEEDS_PLAN or NOT_RUN); done (N,).
+    call ended (0, an end reason, NEEDS_PLAN or NOT_RUN); done (N,); start: after a run reaches k1
+    (not its end), start its control step k1 (:func:`~.loops.control_start`; a Python controller's campaign).
     """
 
     check: int
@@ -63,6 +71,7 @@ class Chunk(NamedTuple):
     k: np.ndarray
     reason: np.ndarray
     done: np.ndarray
+    start: bool = False
 
 
 _chunk_type: list = [None]  # the numba type batch_span is compiled for (set before it is)
@@ -99,6 +108,9 @@ def batch_span(m, d, sim, arg):
     c.k[i] = k
     c.reason[i] = reason
     c.done[i] = reason > 0 or (reason == 0 and c.k1 > c.n_steps)
+    if c.start and reason == 0 and c.k1 <= c.n_steps:
+        if control_start(i, c.k1, c.pl, c.runs, qpos, qvel, c.ctrlrange[i], c.act, c.tab.setpoint) == NEEDS_PLAN:
+            c.reason[i] = NEEDS_PLAN  # a detection to take before the command (k[i] = k1)
 
 
 _SIGNATURE = (types.intp, types.intp, types.int32, types.intp)  # mjfBatchFunc(m, d, sim, arg)

@@ -25,8 +25,9 @@ from ..analysis.airframe import PAPER
 from ..analysis.controller import make_controller
 from ..analysis.failures import parse_detector
 from ..analysis.motors import rotor_indices
-from ..controllers import BUILTIN, controller_tables, is_builtin, switches
+from ..controllers import controller_tables, is_builtin, switches
 from ..core.batch_span import DATA_FIELDS, NOT_RUN, Chunk, batch_span, batch_span_address, pack_chunk
+from ..core.controllers import EXTERNAL
 from ..core.jit import CACHE_DIR, announce_compile
 from ..core.libmujoco import timers_off
 from ..core.loops import NEEDS_PLAN, Record
@@ -36,7 +37,7 @@ from .flight import DIVERGENCE_WARNINGS, END_REASONS, contact_sensors, failure_e
 from .frames import mujoco_state
 from .mjbatch import CBatch, data_offsets
 from .model import BODY, free_joint_dofs, load_model, rotor_ids
-from .replan import Planner, core_events, failure_list
+from .replan import Planner, core_events, failure_list, take_detection
 from .runs import RunSpec, core_inputs
 
 __all__ = ["Scenario", "Conditions", "BatchResult", "run_batch"]
@@ -101,6 +102,7 @@ class BatchResult:
     physics_share: float = 0.0  # share of the wall time inside MuJoCo's batch calls (physics and control)
     detections: list = dataclasses.field(default_factory=list)
     touchdown: np.ndarray | None = None
+    clipped_commands: np.ndarray | None = None  # a Python controller's: control steps whose command was clipped
 
     @property
     def simulated_s(self) -> float:
@@ -164,18 +166,38 @@ class _Engine:
         )  # fmt: skip
         self.type = numba.typeof(self.chunk)
         self.func = None  # batch_span's address, resolved at the first chunk
+        self._packed = None  # (tables, words) of the last call
+        self.external = tab.kind == EXTERNAL  # a Python controller: detections are taken, not planned
+        self.changed_s = np.full(n, np.nan)  # when each run's detector last reported (NaN: told already)
         self.engine_s = 0.0  # wall time inside MuJoCo's batch calls
 
-    def advance(self, k1: int) -> np.ndarray:
+    def advance(self, k1: int, plan_again: bool = False) -> np.ndarray:
         """Fly every live run up to step k1 (exclusive); plan the runs that stopped for one; returns the
-        ids of the runs flown."""
+        ids of the runs flown. ``plan_again``: fly the planned runs on to k1 too, until none stops (a
+        Python controller's campaign: every run at k1 before the next command)."""
+        live = np.flatnonzero(~self.chunk.done).astype(np.int32)
+        ids = live
+        while ids.size:
+            planned = self._apply(k1, ids)
+            if not plan_again:
+                break
+            ids = planned
+        return live
+
+    def _words(self, c: Chunk) -> np.ndarray:
+        """The packed chunk (packed again only when its tables changed: a re-plan; else k1 rewritten)."""
+        if self._packed is None or self._packed[0] is not c.tab:
+            self._packed = (c.tab, pack_chunk(c, self.type))
+        words = self._packed[1]
+        words[1] = c.k1  # Chunk's second field
+        return words
+
+    def _apply(self, k1: int, live) -> np.ndarray:
+        """One call of MuJoCo's batch on runs ``live`` up to k1; returns the runs it planned."""
         c = self.chunk = self.chunk._replace(k1=k1)
-        live = np.flatnonzero(~c.done).astype(np.int32)
-        if live.size == 0:
-            return live
         if self.func is None:
             self.func = batch_span_address(c)
-        words = pack_chunk(c, self.type)
+        words = self._words(c)
         c.reason[live] = NOT_RUN
         t = time.perf_counter()
         failed = self.batch.apply(self.func, live, words.ctypes.data)
@@ -191,11 +213,17 @@ class _Engine:
             )
         if idle.size:  # the compiled loop raised (numba printed why): these runs stopped somewhere in the chunk
             raise RuntimeError(f"the compiled loop failed in runs {', '.join(str(i) for i in idle[:10])}")
-        for i in live[c.reason[live] == NEEDS_PLAN]:
-            tab, _, found = self.planner.plan(int(i), int(c.k[i]), c.runs, c.tab, self.failures[i], *self.models[i])
-            self.chunk = c = c._replace(tab=tab)
+        planned = live[c.reason[live] == NEEDS_PLAN]
+        for i in planned:
+            k = int(c.k[i])
+            if self.external:  # a Python controller is told, not re-planned (sim/external.py's Spans)
+                found = take_detection(int(i), k, c.runs, self.failures[i], *self.models[i], self.planner.dt)[3]
+                self.changed_s[i] = round(k * self.planner.dt, 9)
+            else:
+                tab, _, found = self.planner.plan(int(i), k, c.runs, c.tab, self.failures[i], *self.models[i])
+                self.chunk = c = c._replace(tab=tab)
             self.detections[i].append(found)
-        return live
+        return planned
 
 
 def _no_record(n: int) -> Record:
@@ -235,6 +263,7 @@ def run_batch(
     px4_airmode=0,
     conditions: Conditions | None = None,
     lqr: str = "paper",
+    first_run: int = 0,
 ) -> BatchResult:
     """Fly all scenarios with the compiled core in MuJoCo's batch, on ``threads`` threads (0: all cores).
 
@@ -259,6 +288,9 @@ def run_batch(
     ``conditions`` (:class:`Conditions`) sets the landing, sensors and ground effect of the runs.
     ``lqr``: the gain's design, the paper's or the actuator-aware one
     (:mod:`hexfail_mj.analysis.actuator_lqr`, designed on the nominal ``p``), as in a single flight.
+    ``controller`` may be a Python one (``indi``, ``module:function``, ``file.py:function``): the runs
+    then fly one control period per batch call (:mod:`hexfail_mj.sim.user_batch`); ``first_run``, the
+    campaign's id of the first scenario, numbers the runs its errors name.
     """
     p = p or PAPER
     N = len(scenarios)
@@ -270,17 +302,24 @@ def run_batch(
     K, K_omega = lqr_gains(p, lqr, 1.0 / dt)  # control every physics step
     n_steps = int(round(duration_s / dt))
     setpoint = hover_setpoint(altitude_m)
-    if not is_builtin(controller):
-        raise ValueError(f"campaigns fly the compiled controllers only ({', '.join(BUILTIN)}), not {controller!r}")
+    python = not is_builtin(controller)  # a Python controller (a user's; indi): one batch call per control period
+    if python:
+        from .user_batch import controller_factory
+
+        ctl = controller_factory(controller, p, N, 1.0 / dt, first_run)  # ControllerError: one line
     planner = Planner(p, K, setpoint, dt=dt)
     healthy = planner.controller((), np.ones(p.n_rotors), {})
     models = [parse_detector(s.detect) if s.detect else (detect, detect_delay_s) for s in scenarios]
-    simple = all(m != "residual" for m, _ in models) and all(
-        all(f.kind == "total" and f.t_s == s.at_s for f in s.failure_list) for s in scenarios
-    )
-    if not simple and controller != "paper":
-        raise ValueError("partial, stuck and sequential failures and the residual detector re-plan the paper's "
-                         f"controller: not {controller!r}")  # fmt: skip
+    if not switches(controller):  # 'none' never learns of a failure, whatever the detector
+        models = [("none", d) for _, d in models]
+    simple = (
+        not python
+        and all(m != "residual" for m, _ in models)
+        and all(all(f.kind == "total" and f.t_s == s.at_s for f in s.failure_list) for s in scenarios)
+    )  # a Python controller stops for each detection, to be told of it (as in fly)
+    if not simple and controller == "px4":
+        raise ValueError("partial, stuck and sequential failures and the residual detector need a re-plan that "
+                         f"PX4's allocation has not: not {controller!r}")  # fmt: skip
     delays = [round(d / dt) if switches(controller) and m != "none" else n_steps + 1 for m, d in models]
     kill = [int(round(s.at_s / dt)) for s in scenarios]
     if simple:  # total losses at one time (every controller): the failure configurations known in advance
@@ -298,7 +337,7 @@ def run_batch(
     else:  # the loop stops for each plan
         configs = [healthy]
         events = [core_events(s.failure_list, dt, n_steps, m, d) for s, (m, d) in zip(scenarios, models, strict=True)]
-    tab = controller_tables(controller, configs, p, px4_airmode, K_omega)
+    tab = controller_tables("external" if python else controller, configs, p, px4_airmode, K_omega)
     cond = conditions or Conditions()
     specs = []
     for s, ev, (m, _) in zip(scenarios, events, models, strict=True):
@@ -311,8 +350,14 @@ def run_batch(
     shared = (tab, pl, runs, me, n_steps, planner, models)
     engine = _Engine(model, scenarios, setpoint, threads, shared)
     announce_compile(batch_span)
+    clipped = None
     with timers_off():
-        wall, interrupted = _fly(engine, n_steps, progress)
+        if python:
+            from .user_batch import fly_python
+
+            wall, interrupted, clipped = fly_python(engine, ctl, n_steps, 1, dt, progress)
+        else:
+            wall, interrupted = _fly(engine, n_steps, progress)
     c = engine.chunk
     reason = c.reason.copy()
     reason[~c.done | (reason < 0)] = 0  # still flying (interrupted), or waiting for a plan
@@ -330,6 +375,7 @@ def run_batch(
         physics_share=engine.engine_s / wall if wall > 0 else 0.0,
         detections=engine.detections if not simple else _known_switches(scenarios, kill, delays, n_steps, dt, me.acc),
         touchdown=runs.td,
+        clipped_commands=clipped,
     )
 
 

@@ -71,7 +71,10 @@ class CampaignConfig:
     detect, kind, effectiveness_range, second_failure_window_s
         The detection models and the kinds of loss (:meth:`__post_init__`).
     controller : str
-        A compiled controller: ``"paper"``, ``"px4"`` or ``"none"`` (the same draws for each).
+        A compiled controller, ``"paper"``, ``"px4"`` or ``"none"``, or a Python one, ``"indi"`` or your
+        own ``"module:function"`` / ``"path/file.py:function"`` (per run, or batched;
+        :mod:`hexfail_mj.controllers`, :mod:`hexfail_mj.sim.user_batch`): the same draws for each. A
+        Python controller's file is in the campaign's hash (:func:`~hexfail_mj.cluster.shards.config_record`).
     px4_airmode : int
         PX4's MC_AIRMODE (0, 1 or 2) for ``controller="px4"``.
     land, descent_rate_m_s, land_after_s, noise, ground_effect
@@ -226,9 +229,11 @@ def _draw_failures(cfg: CampaignConfig, failed, at: float, rng, timestep_s: floa
     return tuple(out)
 
 
-def fly_shard(cfg: CampaignConfig, scenarios, threads: int | None = None, progress=None) -> BatchResult:
+def fly_shard(cfg: CampaignConfig, scenarios, threads: int | None = None, progress=None, first_run: int = 0
+              ) -> BatchResult:  # fmt: skip
     """Fly some runs of campaign ``cfg`` (a shard; ``threads`` None: ``cfg.threads``): the one place
-    where a campaign's configuration becomes :func:`~hexfail_mj.sim.batch.run_batch`'s arguments."""
+    where a campaign's configuration becomes :func:`~hexfail_mj.sim.batch.run_batch`'s arguments.
+    ``first_run``: the campaign's id of the shard's first run (a Python controller's errors name it)."""
     threads = cfg.threads if threads is None else threads
     return run_batch(
         scenarios,
@@ -241,6 +246,7 @@ def fly_shard(cfg: CampaignConfig, scenarios, threads: int | None = None, progre
         px4_airmode=cfg.px4_airmode,
         conditions=Conditions(cfg.descent_rate_m_s, cfg.land_after_s, cfg.noise, cfg.ground_effect),
         lqr=cfg.lqr,
+        first_run=first_run,
     )
 
 
@@ -253,7 +259,9 @@ class CampaignResult:
     batch : the raw :class:`~hexfail_mj.sim.batch.BatchResult` (every run, in run-id order);
     run_ids : each kept run's index in the campaign's draw; shards : how the runs were sharded,
     loaded and flown (:class:`~hexfail_mj.cluster.shards.ShardedRun`); executor : where they flew;
-    detectors, detections : per run, the detection model's label and what it reported.
+    detectors, detections : per run, the detection model's label and what it reported;
+    clipped_commands : per run, a Python controller's rotor commands clipped to [0, omega_max] (control
+    steps x rotors; None for a compiled controller).
     """
 
     scenarios: list
@@ -269,6 +277,7 @@ class CampaignResult:
     run_ids: list = dataclasses.field(default_factory=list)
     shards: object = None
     executor: str = "in-process"
+    clipped_commands: list | None = None
 
     @property
     def interrupted(self) -> bool:
@@ -316,7 +325,7 @@ def run_campaign(
 
         executor = OnDask(cfg, workers=workers, scheduler=scheduler, threads=cfg.threads or 1)
     else:
-        executor = InProcess(lambda scen, prog: fly_shard(cfg, scen, progress=prog))
+        executor = InProcess(lambda scen, prog, first=0: fly_shard(cfg, scen, progress=prog, first_run=first))
     sharded = fly_shards(scenarios, executor, size=size, duration_s=cfg.duration_s, store=store, progress=progress)
     res = sharded.batch
     metrics = [None] * len(scenarios)
@@ -350,4 +359,5 @@ def run_campaign(
         run_ids=keep,
         shards=sharded,
         executor=executor.name,
+        clipped_commands=None if res.clipped_commands is None else [int(res.clipped_commands[i]) for i in keep],
     )
