@@ -79,6 +79,14 @@ def test_landing_campaign_table(tmp_path, capsys):
     head = (tmp_path / "campaign.csv").read_text().splitlines()[0]
     assert "landing_success_rate" in head and "touchdown_speed_m_s_p95" in head
     assert "landing_verdict" in (tmp_path / "runs.csv").read_text().splitlines()[0]
+    from hexfail_mj.results.campaign_report import table
+
+    text = table(out["sets"])  # three tables within 100 columns (issue 19, item 9: one of 191)
+    assert max(len(line) for line in text.splitlines()) <= 100
+    heads = [text.splitlines()[i + 1] for i, line in enumerate(text.splitlines()) if line.endswith(":")]
+    assert heads[0].split()[:3] == ["failed", "detector", "class"]
+    assert heads[0].split()[-3:] == ["landed", "hard", "crashed"]
+    assert heads[1].endswith("touchdown [m/s]") and heads[2].split()[2] == "success"
 
 
 def test_run_campaign_reports_landings():

@@ -213,6 +213,21 @@ def test_no_false_alarm_in_50_healthy_campaign_runs(tmp_path, capsys):
     assert residual["detection_delay_s"]["p95"] <= 0.1 and residual["success_rate"] == 1.0
     assert none["detector"] == "none" and none["missed"] == 20 and none["lost"] == 20
     assert none["missed_runs"] == 20 and residual["missed_runs"] == 0
+    # the printed tables fit in 100 columns (issue 19, item 9: the one table was 191 wide) and keep every
+    # figure; campaign.csv has the missed runs beside the missed motors
+    from hexfail_mj.results.campaign_report import table
+
+    text = table([residual, none])
+    assert max(len(line) for line in text.splitlines()) <= 100
+    d = residual["detection_delay_s"]
+    delay = f"{1000 * d['p50']:.0f}/{1000 * d['p95']:.0f}"
+    assert [line for line in text.splitlines() if line.startswith("1 ")][-2:] == [
+        f"1       residual     100%  {delay:>18}                 0/0             0",
+        "1       none           0%                   -               20/20             0",
+    ]
+    head, res_line, none_line = (tmp_path / "b" / "campaign.csv").read_text().splitlines()
+    cols = head.split(",")
+    assert none_line.split(",")[cols.index("missed_runs")] == "20" and res_line.split(",")[cols.index("missed")] == "0"
 
 
 def test_missed_detections_count_runs_and_motors():

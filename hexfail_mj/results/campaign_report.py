@@ -45,45 +45,73 @@ def write_atomic(path: Path, text: str) -> None:
             tmp.unlink()
 
 
+#: The console table's width budget [characters]: each of its tables fits in it for the usual set names.
+TABLE_WIDTH = 100
+
+
+def _columns(title: str, cols: list[tuple[str, list[str], str]]) -> list[str]:
+    """A titled text table: ``cols`` are (header, cells, align '<' or '>'), each as wide as its widest
+    entry, two spaces apart."""
+    widths = [max([len(h)] + [len(c) for c in cells]) for h, cells, _ in cols]
+    out = [title, "  ".join(f"{h:{a}{w}}" for (h, _, a), w in zip(cols, widths, strict=True)).rstrip()]
+    for j in range(len(cols[0][1])):
+        out.append("  ".join(f"{cells[j]:{a}{w}}" for (_, cells, a), w in zip(cols, widths, strict=True)).rstrip())
+    return out
+
+
+def _pair(q, fmt: str, scale: float = 1.0) -> str:
+    """A p50/p95 pair ('-' when there is none)."""
+    if q is None or q["p50"] is None:
+        return "-"
+    return f"{format(scale * q['p50'], fmt)}/{format(scale * q['p95'], fmt)}"
+
+
 def table(rows) -> str:
-    """The per-set table; a landing campaign counts the landing verdicts instead of the hover's (every
-    landing ends on the floor, which the hover verdict calls lost) and adds the touchdown speeds."""
+    """The per-set tables printed by ``campaign``, each within :data:`TABLE_WIDTH` columns: the outcomes
+    (the set's class and ACAI, its runs' verdict counts), the metrics' p50/p95 over the runs, and, with
+    detectors, the detection (success rate, delays, missed runs and motors, false alarms). A landing
+    campaign counts the landing verdicts instead of the hover's (every landing ends on the floor, which
+    the hover verdict calls lost) and adds the touchdown speeds.
+    Every number is also in campaign.csv and campaign.json (:func:`sets_csv`, :func:`summary_record`),
+    at full precision."""
     landing = bool(rows) and "landing" in rows[0]
-    names = ("landed", "hard", "crash") if landing else ("recov", "yaw", "lost")
-    head = (
-        f"{'failed':<12} {'class':<15} {'ACAI':>7} {'yawrel':>7} {'runs':>5} {names[0]:>6} {names[1]:>6} "
-        f"{names[2]:>6}   {'err p50/p95 [m]':>17}   {'tilt p50/p95 [deg]':>18}   {'peak p50/p95 [rad/s]':>20}"
-    )
     detecting = any("detector" in r for r in rows)
-    if landing:
-        head += f"   {'touchdown p50/p95 [m/s]':>23}"
+    key = [("failed", [r.get("spec", format_set(r["failed"])) for r in rows], "<")]
     if detecting:
-        head += f"   {'detector':<13} {'success':>7} {'delay p50/p95 [ms]':>18} {'missed runs/motors':>18} {'false':>5}"
-    lines = [head]
-    for r in rows:
-        e, t, w = r["max_position_error_m"], r["max_tilt_deg"], r["peak_rotor_speed_rad_s"]
-        g = r.get("landing")
-        counts = (g["landed"], g["hard_landing"], g["crashed"]) if landing else (r["recovered"], r["yaw_sacrificed"],
-                                                                                  r["lost"])  # fmt: skip
-        lines.append(
-            f"{r.get('spec', format_set(r['failed'])):<12} {r['classification']:<15} {r['acai']:>+7.3f} "
-            f"{r['acai_yaw_released']:>+7.3f} {r['runs']:>5} "
-            f"{counts[0]:>6} {counts[1]:>6} {counts[2]:>6}   {e['p50']:>8.3g}/{e['p95']:<8.3g}"
-            f"   {t['p50']:>8.3g}/{t['p95']:<9.3g}   {w['p50']:>9.0f}/{w['p95']:<10.0f}"
-        )
-        if landing:
-            v = g["touchdown_speed_m_s"]
-            lines[-1] += (
-                f"   {'-' if v['p50'] is None else format(v['p50'], '.2f') + '/' + format(v['p95'], '.2f'):>23}"
-            )
-        if detecting:
-            d = r["detection_delay_s"]
-            delay = "-" if d is None else f"{1000 * d['p50']:.0f}/{1000 * d['p95']:.0f}"
-            lines[-1] += (
-                f"   {r['detector']:<13} {100 * r['success_rate']:>6.0f}% {delay:>18} "
-                f"{str(r['missed_runs']) + '/' + str(r['missed']):>18} "
-                f"{r['false_alarms']:>5}"
-            )
+        key.append(("detector", [r.get("detector", "-") for r in rows], "<"))
+    if landing:
+        names, counts = ("landed", "hard", "crashed"), ("landed", "hard_landing", "crashed")
+        count_cells = [[str(r["landing"][c]) for r in rows] for c in counts]
+    else:
+        names, counts = ("recovered", "yaw sacrificed", "lost"), ("recovered", "yaw_sacrificed", "lost")
+        count_cells = [[str(r[c]) for r in rows] for c in counts]
+    outcome = (
+        key
+        + [
+            ("class", [r["classification"] for r in rows], "<"),
+            ("ACAI", [f"{r['acai']:+.3f}" for r in rows], ">"),
+            ("yaw released", [f"{r['acai_yaw_released']:+.3f}" for r in rows], ">"),
+            ("runs", [str(r["runs"]) for r in rows], ">"),
+        ]
+        + [(n, c, ">") for n, c in zip(names, count_cells, strict=True)]
+    )
+    metrics = key + [
+        ("max position error [m]", [_pair(r["max_position_error_m"], ".3g") for r in rows], ">"),
+        ("max tilt [deg]", [_pair(r["max_tilt_deg"], ".3g") for r in rows], ">"),
+        ("peak rotor [rad/s]", [_pair(r["peak_rotor_speed_rad_s"], ".0f") for r in rows], ">"),
+    ]
+    if landing:
+        metrics.append(("touchdown [m/s]", [_pair(r["landing"]["touchdown_speed_m_s"], ".2f") for r in rows], ">"))
+    lines = _columns("outcomes (runs per verdict):", outcome) + [""]
+    lines += _columns("metrics (p50/p95 over each set's runs):", metrics)
+    if detecting:
+        detection = key + [
+            ("success", [f"{100 * r['success_rate']:.0f}%" if "success_rate" in r else "-" for r in rows], ">"),
+            ("delay p50/p95 [ms]", [_pair(r.get("detection_delay_s"), ".0f", 1000.0) for r in rows], ">"),
+            ("missed runs/motors", [f"{r['missed_runs']}/{r['missed']}" if "missed" in r else "-" for r in rows], ">"),
+            ("false alarms", [str(r.get("false_alarms", "-")) for r in rows], ">"),
+        ]
+        lines += [""] + _columns("detection:", detection)
     return "\n".join(lines)
 
 
@@ -100,7 +128,8 @@ def sets_csv(rows) -> str:
         head += ["touchdown_speed_m_s_p50", "touchdown_speed_m_s_p95"]
     detecting = any("detector" in r for r in rows)
     if detecting:
-        head += ["detector", "success_rate", "detection_delay_s_p50", "detection_delay_s_p95", "missed", "false_alarms"]
+        head += ["detector", "success_rate", "detection_delay_s_p50", "detection_delay_s_p95", "missed", "missed_runs",
+                 "false_alarms"]  # fmt: skip
     lines = [",".join(head)]
     for r in rows:
         vals = [
@@ -122,7 +151,7 @@ def sets_csv(rows) -> str:
             d = r["detection_delay_s"]
             vals += [r["detector"], f"{r['success_rate']:.6g}"]
             vals += ["", ""] if d is None else [f"{d['p50']:.6g}", f"{d['p95']:.6g}"]
-            vals += [r["missed"], r["false_alarms"]]
+            vals += [r["missed"], r["missed_runs"], r["false_alarms"]]
         lines.append(",".join(str(v) for v in vals))
     return "\n".join(lines) + "\n"
 
@@ -259,4 +288,3 @@ def plot_title(cfg) -> str:
     if cfg.ground_effect:
         parts.append("ground effect")
     return ", ".join(parts)
-
