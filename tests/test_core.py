@@ -129,27 +129,40 @@ def test_motor_lag_is_the_exact_first_order_step():
 
 def test_body_wrench_equals_eq_8_9_15_16():
     """Forces: Eq 8-9 in the body frame, -K_T (u, v, 0) - K_D |V| (u, v, w), rotated to the world.
-    Torques, in body axes (the free joint's coordinates): Eq 15 J_r Omega_R (-q, p, 0) and Eq 16
-    (0, 0, -J_r dOmega_R/dt) plus the disturbance, FRD."""
-    p = PAPER.replace(J_r=1e-4, K_T=0.1, K_D=0.2)
+    Torques, in body axes (the free joint's coordinates): Eq 15 J_r Omega_R (-q, p, 0), Eq 16
+    (0, 0, -J_r dOmega_R/dt) and the damping -C r plus the disturbance, FRD. Eq 15 and the damping take
+    the body rates' step mean, of the quadratic through the rates at the last three step starts (issue 19,
+    item 4: the rates at the step's start lagged the continuous terms by half a step); at the second step
+    of the line through two, at the first (no earlier rates, NaN) the rates now."""
+    p = PAPER.replace(J_r=1e-4, K_T=0.1, K_D=0.2, yaw_damping=0.016)
     pl = plant_constants(p, 0.001, 1)
     rng = np.random.default_rng(3)
     R, xfrc = np.empty((3, 3)), np.empty(6)
-    for _ in range(20):
+    for j in range(20):
         x = _random_state(rng, 0.7)
         qpos, qvel = mujoco_state(x)
         omega = rng.uniform(200, 600, 6)
         wR_dot, dist = rng.normal(scale=1e3), rng.normal(scale=0.01, size=3)
+        # the rates one and two steps earlier (FLU), about 100 rad/s^2 apart (NaN: none yet)
+        w_prev = np.concatenate([qvel[3:6] - rng.normal(scale=0.1, size=3), qvel[3:6] - rng.normal(scale=0.2, size=3)])
+        w_prev[3 * min(j, 2) :] = np.nan
         rotation(qpos, R)
-        body_wrench(pl, R, qvel, np.zeros(3), float(pl.spin @ omega), wR_dot, dist, xfrc)
-        u, v, w, pr, q = x[6], x[7], x[8], x[9], x[10]
+        body_wrench(pl, R, qvel, np.zeros(3), float(pl.spin @ omega), wR_dot, w_prev, dist, xfrc)
+        u, v, w = x[6], x[7], x[8]
+        # the step-mean rates (FLU): of the quadratic through the three rates, the line through two, the rates now
+        mid = [qvel[3:6], 1.5 * qvel[3:6] - 0.5 * w_prev[:3], (23 * qvel[3:6] - 16 * w_prev[:3] + 5 * w_prev[3:]) / 12]
+        pr, q, r = P @ mid[min(j, 2)]
         V = math.sqrt(u * u + v * v + w * w)
         f_frd = -p.K_T * np.array([u, v, 0.0]) - p.K_D * V * np.array([u, v, w])
         wR = float(pl.spin @ omega)
-        t_frd = p.J_r * wR * np.array([-q, pr, 0.0]) + np.array([0.0, 0.0, -p.J_r * wR_dot]) + dist
+        t_frd = p.J_r * wR * np.array([-q, pr, 0.0]) + np.array([0.0, 0.0, -p.J_r * wR_dot - p.yaw_damping * r]) + dist
         R_paper = P @ R @ P  # body FRD -> NED
         np.testing.assert_allclose(P @ xfrc[:3], R_paper @ f_frd, rtol=1e-10, atol=1e-14)
         np.testing.assert_allclose(P @ xfrc[3:], t_frd, rtol=1e-10, atol=1e-14)  # body axes
+        if j > 0:  # not the torques held at the rates now
+            yaw_now = -p.J_r * wR_dot - p.yaw_damping * x[11]
+            now = p.J_r * wR * np.array([-x[10], x[9], 0.0]) + np.array([0.0, 0.0, yaw_now])
+            assert np.abs(P @ xfrc[3:] - (now + dist)).max() > 1e-6
 
 
 @pytest.mark.parametrize("tau", [0.0, 0.02])
@@ -173,13 +186,14 @@ def test_control_step_applies_events_and_holds_between_control_steps(p, tau):
         assert is_control == (k % 4 == 0)
         ref = (healthy if k < 8 else failed).rotor_speeds(x)
         np.testing.assert_allclose(runs.omega_cmd[0], ref, rtol=1e-12)
-        start = runs.omega[0].copy()
+        start, w_prev = runs.omega[0].copy(), runs.w_prev[0].copy()
         plant_step(0, pl, runs, qvel, ctrl, xfrc, act)
+        np.testing.assert_array_equal(runs.w_prev[0], np.concatenate([qvel[3:6], w_prev[:3]]))  # the next step's
         if tau == 0.0:  # instant motors: exactly the products of the lag-free code path
             np.testing.assert_array_equal(ctrl, _expected_ctrl(pp, pl, start, runs, 1.0))
             wrench = np.empty(6)
             wR = spin_sum(pl.spin, runs.omega[0])  # Eq 15 at the speeds set, Eq 16 at the control step's rate
-            body_wrench(pl, runs.R[0], qvel, runs.air[0], wR, runs.wR_dot[0], runs.dist[0], wrench)
+            body_wrench(pl, runs.R[0], qvel, runs.air[0], wR, runs.wR_dot[0], w_prev, runs.dist[0], wrench)
             np.testing.assert_array_equal(xfrc, wrench)
         else:
             np.testing.assert_allclose(ctrl, _expected_ctrl(pp, pl, start, runs, 1.0), rtol=1e-12)

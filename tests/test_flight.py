@@ -46,17 +46,26 @@ def test_mujoco_euler_integrator_close_to_eom(p):
     assert 1e-7 < err < 1e-3
 
 
-@pytest.mark.parametrize("J_r,case", [(0.0, 0), (0.0, 3), (0.0, 5), (3.357e-5, 0), (3.357e-5, 5)])
-def test_lagged_motors_match_exact_integration_rk4(J_r, case):
+@pytest.mark.parametrize(
+    "rotors,case",
+    [((0.0, 0.0), 0), ((0.0, 0.0), 3), ((0.0, 0.0), 5), ((3.357e-5, 0.0), 0), ((3.357e-5, 0.0), 3),
+     ((3.357e-5, 0.0), 5), ((8.0e-5, 0.016), 3), ((8.0e-5, 0.016), 5)],
+)  # fmt: skip
+def test_lagged_motors_match_exact_integration_rk4(rotors, case):
     """First-order motors (tau = 30 ms), Section 5.1 offset, kill at 0, 2 s: MuJoCo (RK4, 1 ms) and scipy's
     DOP853 on A1-A12 with the rotor speeds in the state (simulate_lagged, rtol 1e-10), the controller held
-    per 1 ms control step in both, agree to 0.05 mm and 0.005 deg. MuJoCo holds each step's thrusts at the
-    exact step mean of b Omega^2 under the exponential response, Eq 15 at the mean Omega_R and Eq 16 at the
-    step's mean dOmega_R/dt; the residual is the hold itself (second order in the step: 0.03 mm for Case 3).
-    Thrusts at the speed reached at the end of each step (half a step early) missed by 0.07-6 mm and
-    0.014-0.22 deg. RK4 isolates the motor terms (Euler's own first-order error is 0.1-0.2 mm here); J_r = 0
-    or Cases 0 and 5, where Eq 15's torque held at the step's initial body rates is negligible."""
-    p = PAPER.replace(motor_tau_s=0.03, J_r=J_r)
+    per 1 ms control step in both, agree to 0.05 mm and 0.005 deg, with a rotor inertia J_r and with the
+    realistic profile's (J_r, yaw damping C). MuJoCo holds each step's thrusts at the exact step mean of
+    b Omega^2 under the exponential response, Eq 16 at the step's mean dOmega_R/dt, and Eq 15 and -C r at the
+    step's mean Omega_R and body rates (the rates' quadratic through the last three steps); the residual is
+    the hold itself, second order in the step (halving it quarters the error): 0.029 mm and 0.0034 deg for
+    Case 3 without J_r, 0.032 mm and 0.0034 deg with the realistic rotors. Before (issue 19, item 4): thrusts
+    at the speed reached at the end of each step (half a step early) missed by 0.07-6 mm and 0.014-0.22 deg;
+    with the thrust exact, Eq 15 and the damping at the step's initial rates missed by 0.011 deg (Case 3, J_r)
+    and 0.069-0.13 deg (Cases 3 and 5, realistic rotors). RK4 isolates the plant's terms (Euler's own
+    first-order error is 0.1-0.2 mm here)."""
+    J_r, C = rotors
+    p = PAPER.replace(motor_tau_s=0.03, J_r=J_r, yaw_damping=C)
     failed = PAPER_CASES[case]
     rec = fly(FlightConfig(failed=failed, at_s=0.0, duration_s=2.0, x0=tuple(PAPER_X0), airframe=p, integrator="rk4"))
     c = make_controller(rotor_indices(failed, 6), p, setpoint=(0, 0, -2.0, 0))

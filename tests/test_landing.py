@@ -179,9 +179,10 @@ def test_video_overlay_follows_the_descent():
 
 def test_yaw_damping_mujoco_equals_the_eom():
     """The yaw damping term exists once in the core's body_wrench and once in the EOM's A12: MuJoCo (RK4)
-    and scipy's integration of A1-A12 with the same C agree on Case 5's yaw rate over 2 s: within 2e-3 rad/s
-    while it spins up (MuJoCo holds -C r over each 1 ms step, half a step's delay of the damping: about
-    (C / I_zz) dt / 2 = 0.2 % of the rate's change), within 1e-5 at the end."""
+    and scipy's integration of A1-A12 with the same C agree on Case 5's yaw rate over 2 s within 5e-5 rad/s
+    and on its heading within 0.005 deg. MuJoCo holds -C r over each 1 ms step at the step's mean rate
+    (extrapolated from the last three steps' rates); at the rate of the step's start, half a step's delay of
+    the damping, they differed by 1.3e-3 rad/s and 0.05 deg (issue 19, item 4)."""
     from hexfail_mj.analysis.controller import make_controller
     from hexfail_mj.analysis.simulate import PAPER_X0, simulate_nonlinear
 
@@ -190,8 +191,9 @@ def test_yaw_damping_mujoco_equals_the_eom():
     rec = fly(cfg)
     c = make_controller((0, 2, 4), p, setpoint=(0, 0, -2.0, 0))
     eom = simulate_nonlinear(c, p, PAPER_X0, 2.0, control_rate_hz=1000, rtol=1e-10, atol=1e-12)
-    np.testing.assert_allclose(rec.x[:, 11], eom.x[:, 11], atol=2e-3)
-    assert rec.x[-1, 11] == pytest.approx(eom.x[-1, 11], abs=1e-5)
+    np.testing.assert_allclose(rec.x[:, 11], eom.x[:, 11], atol=5e-5)
+    np.testing.assert_allclose(np.degrees(rec.x[:, 5] - eom.x[:, 5]), 0, atol=0.005)
+    assert rec.x[-1, 11] == pytest.approx(eom.x[-1, 11], abs=1e-7)
     assert -2.0 < rec.x[-1, 11] < -1.5  # damped: -14.0 rad/s after 2 s without it
 
 

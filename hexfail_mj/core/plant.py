@@ -17,6 +17,8 @@ floor. This module adds, per physics step,
   counter torque (Eq 16) :math:`(0, 0, -J_r \dot\Omega_R)`, with
   :math:`\Omega_R = \sum_i (-s_i) \Omega_i` over the rotors' produced speeds;
 * the yaw damping -C r about k (not in the paper; C = 0 by default);
+* Eq 15 and the damping at the body rates' step mean (extrapolated from the last
+  steps' rates), since MuJoCo holds them over the step (:func:`body_wrench`);
 * a constant body torque (FRD) standing for unmodelled asymmetry.
 
 The drag acts on the air-relative velocity v - w_air (the wind of
@@ -150,14 +152,23 @@ def ground_effect(pl, height_m):
 
 
 @kernel
-def body_wrench(pl, R, qvel, wind, wR, wR_dot, dist_frd, xfrc):
-    """Eq 8-9 forces (world frame) and Eq 15-16 (+ yaw damping, disturbance) torques (body FLU) into
+def body_wrench(pl, R, qvel, wind, wR, wR_dot, w_prev, dist_frd, xfrc):
+    r"""Eq 8-9 forces (world frame) and Eq 15-16 (+ yaw damping, disturbance) torques (body FLU) into
     xfrc (6,), the free joint's ``qfrc_applied``.
 
     R : MuJoCo body rotation (FLU to z-up world); qvel : free-joint velocity
     (world linear, body angular FLU); wind : air velocity (3,), MuJoCo's
     z-up world [m/s] (the drag acts on qvel[:3] - wind); wR, wR_dot :
-    Omega_R = sum_i (-s_i) Omega_i of the produced rotor speeds [rad/s] and its rate [rad/s^2].
+    Omega_R = sum_i (-s_i) Omega_i of the produced rotor speeds [rad/s] and its rate [rad/s^2],
+    the step's means; w_prev (6,) : the body rates (FLU, qvel[3:6]) one and two physics steps earlier
+    [rad/s] (NaN: none yet).
+
+    MuJoCo holds the torque over the step, so the rate-dependent terms, Eq 15's
+    :math:`J_r \Omega_R (-q, p, 0)` and the damping :math:`-C r`, take the body rates' step mean, from the
+    quadratic through the rates at the last three step starts:
+    :math:`\bar\omega \approx (23\,\omega_k - 16\,\omega_{k-1} + 5\,\omega_{k-2}) / 12` (at the second
+    step the line through two, :math:`\omega_k + (\omega_k - \omega_{k-1}) / 2`; at the first the rates
+    now). The rates at the step's start (a first-order hold) lagged the continuous terms by half a step.
     """
     vx, vy, vz = qvel[0] - wind[0], qvel[1] - wind[1], qvel[2] - wind[2]
     V = math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -166,8 +177,18 @@ def body_wrench(pl, R, qvel, wind, wR, wR_dot, dist_frd, xfrc):
     xfrc[0] = kv * vx + vz_b * R[0, 2]
     xfrc[1] = kv * vy + vz_b * R[1, 2]
     xfrc[2] = kv * vz + vz_b * R[2, 2]
-    p_frd, q_frd = qvel[3], -qvel[4]
+    wx, wy, wz = qvel[3], qvel[4], qvel[5]
+    if not math.isnan(w_prev[3]):  # the mean over [0, h] of the quadratic through w(-2h), w(-h), w(0)
+        c0, c1, c2 = 23.0 / 12.0, -16.0 / 12.0, 5.0 / 12.0
+        wx, wy, wz = (
+            c0 * wx + c1 * w_prev[0] + c2 * w_prev[3],
+            c0 * wy + c1 * w_prev[1] + c2 * w_prev[4],
+            c0 * wz + c1 * w_prev[2] + c2 * w_prev[5],
+        )
+    elif not math.isnan(w_prev[0]):  # the step's mean rates: half a step further at the last step's acceleration
+        wx, wy, wz = wx + 0.5 * (wx - w_prev[0]), wy + 0.5 * (wy - w_prev[1]), wz + 0.5 * (wz - w_prev[2])
+    p_frd, q_frd = wx, -wy
     # FRD torques, then FLU (P = diag(1, -1, -1)): the free joint's rotational coordinates
     xfrc[3] = -pl.J_r * q_frd * wR + dist_frd[0]
     xfrc[4] = -(pl.J_r * p_frd * wR + dist_frd[1])
-    xfrc[5] = pl.J_r * wR_dot - dist_frd[2] - pl.C_yaw * qvel[5]  # FRD -C r with r = -qvel[5]
+    xfrc[5] = pl.J_r * wR_dot - dist_frd[2] - pl.C_yaw * wz  # FRD -C r with r = -qvel[5]

@@ -84,7 +84,8 @@ class Runs(NamedTuple):
     rng (N, STREAMS) uint64: the random streams; imu (N, 6): the last gyro and
     accelerometer samples (FRD); v_prev (N, 3): the world velocity at the last
     sample; xhat (N, 12), vhat (N, 3): the estimate (paper state, NED velocity);
-    scratch (N, 3); height (N,): centre of mass height [m].
+    scratch (N, 3); height (N,): centre of mass height [m]; w_prev (N, 6): the body rates (FLU,
+    ``qvel[3:6]``) one and two physics steps ago, NaN before (:func:`~.plant.body_wrench`).
 
     Failures (:mod:`hexfail_mj.analysis.failures`): eff (N, n): effectiveness of
     each motor's thrust and torque (1 healthy); hold (N, n): a stuck motor's speed
@@ -127,6 +128,7 @@ class Runs(NamedTuple):
     vhat: np.ndarray
     scratch: np.ndarray
     height: np.ndarray
+    w_prev: np.ndarray
     ev_eta: np.ndarray
     eff: np.ndarray
     hold: np.ndarray
@@ -184,6 +186,7 @@ def new_runs(events, omega0, spin, dist_frd, detector=None) -> Runs:
         vhat=np.zeros((N, 3)),
         scratch=np.zeros((N, 3)),
         height=np.zeros(N),
+        w_prev=np.full((N, 6), np.nan),
         ev_eta=eta,
         eff=np.ones((N, n)),
         hold=np.full((N, n), -1.0),
@@ -287,7 +290,11 @@ def plant_step(i, pl, runs, qvel, ctrl, xfrc, act):
         wR = spin_sum(pl.spin, om)
     if pl.turbulent:
         gust_step(i, runs)
-    body_wrench(pl, runs.R[i], qvel, runs.air[i], wR, runs.wR_dot[i], runs.dist[i], xfrc)
+    w_prev = runs.w_prev[i]
+    body_wrench(pl, runs.R[i], qvel, runs.air[i], wR, runs.wR_dot[i], w_prev, runs.dist[i], xfrc)
+    for a in range(3):
+        w_prev[3 + a] = w_prev[a]
+        w_prev[a] = qvel[3 + a]
 
 
 @kernel(inline=True)
