@@ -126,11 +126,12 @@ def _sweep(out, **kw) -> None:
     """The wobble sweep (:func:`hexfail_mj.results.wobble.wobble_sweep`): two figures, a CSV, a summary."""
     import dataclasses
 
-    from .cli import progress_bar  # a bar on a terminal: the sweep takes minutes
-    from .results.wobble import wobble_sweep
+    from .results.wobble import CASES, J_R_GRID, TAU_GRID, wobble_sweep
     from .viz.wobble_plot import plot_wobble
 
-    sweep = wobble_sweep(progress=progress_bar(), **kw)
+    points = len(kw.get("J_r_grid", J_R_GRID)) * len(kw.get("tau_grid", TAU_GRID))
+    sweep = wobble_sweep(progress=_progress_lines(points, len(kw.get("cases", CASES)), kw.get("duration_s", 30.0)),
+                         **kw)  # fmt: skip
     for case in sorted({r.case for r in sweep["runs"]}):
         path = plot_wobble(sweep, case, out / f"wobble_{case}.png", f"{case}: spin and wobble vs rotor inertia and "
                            "motor lag (failure at t = 0 from the Section 5.1 offset, window from 3 s)")  # fmt: skip
@@ -146,6 +147,26 @@ def _sweep(out, **kw) -> None:
                               for v in [getattr(r, n) for n in names] + extra))  # fmt: skip
     (out / "wobble.csv").write_text("\n".join(lines) + "\n")
     print(f"wobble sweep table           -> {out / 'wobble.csv'}")
+
+
+def _progress_lines(points: int, cases: int, duration_s: float, stream=None):
+    """The sweep's progress, a line on stderr per grid point (it takes minutes; a bar only showed on a
+    terminal): a line before the first, then ``show(fraction)`` after each point."""
+    import time
+
+    stream = stream or sys.stderr
+    start = time.perf_counter()
+    print(f"{PROG}: wobble sweep: {points} grid points (J_r x motor lag), each {cases} cases in MuJoCo and the "
+          f"EOM, {duration_s:g} s flights, and the healthy hover", file=stream, flush=True)  # fmt: skip
+
+    def show(fraction: float) -> None:
+        done = int(round(fraction * points))
+        wall = time.perf_counter() - start
+        left = wall / done * (points - done) if done else float("nan")
+        print(f"{PROG}: wobble sweep: {done} of {points} grid points done in {wall:.0f} s (about {left:.0f} s left)",
+              file=stream, flush=True)  # fmt: skip
+
+    return show
 
 
 def main(argv: list[str] | None = None) -> int:

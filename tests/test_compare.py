@@ -97,22 +97,39 @@ def test_documented_compare_table_is_what_the_controllers_fly():
 
 
 def test_compare_figure_has_one_colour_per_controller():
-    """Four axes (position error, tilt, yaw rate, rotor speeds); in each, one line per controller (six in the
-    rotor axis, dead motors dashed), all of a controller's lines in its colour."""
+    """Three overlay axes (position error, tilt, yaw rate), one line per controller in its colour and line
+    style; then one rotor axis per controller, a colour per motor, dead motors dashed, on one time axis and one
+    speed scale (issue 19, item 11: one rotor axis held 18 lines in 3 colours). A controller whose series
+    repeats an earlier one's says so in the legend, and its line is dashed and narrower (identical lines hid
+    each other: a controller seemed missing)."""
     from hexfail_mj.sim.flight import FlightConfig, fly
-    from hexfail_mj.viz.compare_plot import CONTROLLER_COLOURS, compare_figure
+    from hexfail_mj.viz.compare_plot import CONTROLLER_COLOURS, CONTROLLER_STYLES, compare_figure
+    from hexfail_mj.viz.plots import ROTOR_COLOURS
 
     recs = [fly(FlightConfig(failed=(1,), controller=c, duration_s=2.0, at_s=1.0)) for c in ("paper", "none")]
-    fig = compare_figure(recs, ["paper", "none"])
+    names = ["paper", "none", "paper again"]
+    fig = compare_figure(recs + recs[:1], names)
     axes = fig.axes
-    assert [a.get_ylabel() for a in axes] == ["position error [m]", "tilt [deg]", "yaw rate r [rad/s]",
-                                              "rotor speeds [rad/s]"]  # fmt: skip
+    assert [a.get_ylabel() for a in axes] == ["position error [m]", "tilt [deg]", "yaw rate r [rad/s]"] + [
+        f"{n}:\nrotor speed\nΩ [rad/s]" for n in names
+    ]
+    assert len({a.get_xlim() for a in axes}) == 1 and len({a.get_ylim() for a in axes[3:]}) == 1
     for ax in axes[:3]:
-        lines = [ln for ln in ax.get_lines() if ln.get_label() in ("paper", "none")]
-        assert [ln.get_color() for ln in lines] == list(CONTROLLER_COLOURS[:2])
-    rotor = axes[3].get_lines()
-    assert len(rotor) >= 12
-    assert [ln.get_linestyle() for ln in rotor[:6]] == ["--", "-", "-", "-", "-", "-"]
+        lines = [ln for ln in ax.get_lines() if ln.get_gid() != "kill"]
+        assert [ln.get_color() for ln in lines] == list(CONTROLLER_COLOURS[:3])
+        assert [ln.get_linestyle() for ln in lines] == ["-", "--", "-."] == list(CONTROLLER_STYLES[:3])
+        assert lines[2].get_linewidth() < lines[0].get_linewidth()
+        labels = ax.get_legend_handles_labels()[1]
+        assert [lb for lb in labels if lb != "kill"] == ["paper", "none", "paper again (identical to paper)"]
+    for ax in axes[3:]:
+        rotor = [ln for ln in ax.get_lines() if len(ln.get_xdata()) and ln.get_gid() != "kill"]
+        assert {ln.get_color() for ln in rotor} == set(ROTOR_COLOURS[:6])
+        assert [ln.get_linestyle() for ln in rotor if ln.get_color() == ROTOR_COLOURS[0]] == ["-", "--"]
+    motors = axes[3].get_legend_handles_labels()[1]
+    assert motors[:2] == ["motor 1 (failed)", "motor 2"] and axes[4].get_legend() is None
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
 
 
 def test_compare_names_its_outputs_by_airframe(tmp_path, capsys):

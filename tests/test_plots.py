@@ -39,8 +39,21 @@ def axis(fig, label):
 
 
 def test_flight_axes(fig, rec):
-    """Roll/pitch in degrees, yaw rate alone, position error about the setpoint, rotor speeds."""
-    assert len(fig.axes) == 4
+    """Roll/pitch in degrees, the heading error with the band the verdict calls held (issue 19, item 11: the
+    verdict is about heading, and no axis showed it), yaw rate alone, position error about the setpoint,
+    rotor speeds; one time axis."""
+    from hexfail_mj.results.metrics import HEADING_HELD
+
+    assert len(fig.axes) == 5 and len({ax.get_xlim() for ax in fig.axes}) == 1
+    ax = axis(fig, "heading error")
+    (head,) = data_lines(ax)
+    expected = np.degrees((rec.x[:, 5] - rec.setpoint[3] + np.pi) % (2 * np.pi) - np.pi)
+    shown = np.isfinite(head.get_ydata())
+    assert np.allclose(head.get_ydata()[shown], expected[shown]) and shown.mean() > 0.95  # gaps only at wraps
+    (band,) = ax.patches
+    assert band.get_label() == "heading held (±3°)"
+    span = (band.get_y(), band.get_y() + band.get_height())  # axhspan: data y, the whole width
+    assert np.allclose(span, [-np.degrees(HEADING_HELD), np.degrees(HEADING_HELD)])
     att = data_lines(axis(fig, "attitude [deg]"))
     assert [ln.get_label() for ln in att] == ["roll φ", "pitch θ"]
     assert np.allclose(att[0].get_ydata(), np.degrees(rec.x[:, 3]))
@@ -73,8 +86,13 @@ def test_dead_motors_dashed_from_the_kill(fig, rec):
         else:
             (only,) = mine
             assert only.get_linestyle() == "-" and np.array_equal(only.get_ydata(), rec.omega[:, m - 1])
-    # equal speeds stay visible: each motor has its own width while it runs
-    assert len({ln.get_linewidth() for ln in lines if ln.get_linestyle() == "-"}) == 6
+    # equal speeds stay apart (issue 19, item 11: coinciding motors could not be told apart): each motor has
+    # its own marker, at times of its own
+    from hexfail_mj.viz.plots import ROTOR_MARKERS
+
+    assert [h.get_marker() for h in handles if h.get_label().startswith("motor")] == list(ROTOR_MARKERS[:6])
+    times = [frozenset(np.round(ln.get_xdata()[ln.get_markevery()[0] :: ln.get_markevery()[1]], 6)) for ln in lines]
+    assert all(not (a & b) for j, a in enumerate(times) for b in times[j + 1 :])
 
 
 def test_kill_and_switch_on_every_axis(fig):
@@ -135,6 +153,15 @@ def test_eom_figure_keeps_scales_apart():
     assert labels["yaw rate r [rad/s]"] == ["r"]
     rot = [ln for ln in f.axes[-1].get_lines() if len(ln.get_xdata())]
     assert [ln.get_linestyle() for ln in rot] == ["--", "-", "--", "-", "-", "-"]
+    # the rotor axis under the translation column, on its time axis and as wide (issue 19, item 11: a strip
+    # across the three columns had a time axis of its own)
+    f.canvas.draw()
+    above = next(ax for ax in f.axes if ax.get_ylabel() == "ΔT [N]")
+    box, top = f.axes[-1].get_position(), above.get_position()
+    assert f.axes[-1].get_xlim() == above.get_xlim() and f.axes[-1].get_shared_x_axes().joined(f.axes[-1], above)
+    assert (box.x0, box.x1) == pytest.approx((top.x0, top.x1), abs=1e-9)
+    legend = f.axes[-1].get_legend().get_window_extent()
+    assert legend.x0 >= f.axes[-1].get_window_extent().x1  # beside it, in the empty cell
     assert any("saw-tooth" in t.get_text() for t in f.texts)
     plt.close(f)
 
@@ -196,3 +223,41 @@ def test_campaign_plot_title_names_the_conditions():
                                       wind_speed_range_m_s=(0.0, 8.0)))  # fmt: skip
     assert windy.startswith("octo-x, paper") and "landing at 0.5 m/s" in windy and "wind 0-8 m/s" in windy
     assert "light turbulence" in windy
+
+
+def test_wobble_figure_is_readable():
+    """wobble_case*.png was a 1980x414 strip with tiny fonts and a ten-entry legend (issue 19, item 11): two
+    rows of axes, 1300x820 pixels, every text at 10 pt or more, a legend of the rotor inertias (one colour each)
+    and one of the models and marks, both outside the data; zero tilts drawn at zero."""
+    import matplotlib.pyplot as plt
+
+    from hexfail_mj.results.wobble import J_R_GRID, TAU_GRID, WobbleRun
+    from hexfail_mj.viz.wobble_plot import DPI, wobble_figure
+
+    runs, healthy, crit = [], {}, {}
+    for J in J_R_GRID:
+        for tau in TAU_GRID:
+            healthy[(J, tau)] = not (J > 0 and tau < 0.02)
+            crit[("case3", J, tau)] = 300.0 - 5e5 * J if tau > 0 else np.inf
+            for model in ("mujoco", "eom"):
+                tilt = 1e4 * J + 100 * tau
+                runs.append(WobbleRun(model, "case3", J, tau, tilt, tilt / 2, -1e2 * J, -50.0 - 1e6 * J,
+                                      3.0 if J == J_R_GRID[-1] and tau == TAU_GRID[-1] else None,
+                                      model == "mujoco" and J > 0 and tau < 0.02))  # fmt: skip
+    fig = wobble_figure({"runs": runs, "healthy_held": healthy, "critical_spin_rad_s": crit}, "case3", "case3")
+    try:
+        fig.canvas.draw()
+        w, h = fig.get_size_inches() * DPI
+        assert (round(w), round(h)) == (1300, 820)
+        data = [ax for ax in fig.axes if ax.axison]
+        assert len(data) == 5 and len({round(ax.get_position().y0, 3) for ax in data}) == 2  # two rows
+        texts = [t for t in fig.findobj(matplotlib.text.Text) if t.get_text().strip() and t.get_visible()]
+        assert min(t.get_fontsize() for t in texts) >= 10
+        (legend_ax,) = [ax for ax in fig.axes if not ax.axison]
+        legends = [a for a in legend_ax.get_children() if isinstance(a, matplotlib.legend.Legend)]
+        assert sorted(len(lg.get_texts()) for lg in legends) == [4, len(J_R_GRID)]
+        assert data[0].get_yscale() == "symlog" and data[0].get_ylim()[0] == 0.0
+        zero = [ln for ln in data[0].get_lines() if len(ln.get_ydata()) and ln.get_ydata()[0] == 0.0]
+        assert zero  # J_r = 0, no lag: a zero tilt at zero
+    finally:
+        plt.close(fig)

@@ -138,6 +138,13 @@ def test_reproduce_sweep_writes_figures_and_table(tmp_path, capsys):
     assert (tmp_path / "wobble_case5.png").stat().st_size > 10_000
     rows = (tmp_path / "wobble.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 2 * 2  # header; 2 J_r x 2 cases x (MuJoCo, EOM)
+    # a line on stderr per grid point, terminal or not (issue 19, item 9: the sweep was silent for minutes)
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("python -m hexfail_mj.reproduce: wobble sweep: 2 grid points")
+    assert [e.split(" done")[0].split(": ")[-1] for e in err[1:]] == ["1 of 2 grid points", "2 of 2 grid points"]
+    import matplotlib.image
+
+    assert matplotlib.image.imread(tmp_path / "wobble_case3.png").shape[:2] == (820, 1300)  # was 414 x 1980
 
 
 @pytest.mark.parametrize("J_r", [8e-5, 2e-4])

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["flight_figure", "plot_flight", "eom_figure", "plot_eom", "save_atomic", "ROTOR_COLOURS", "rotor_colour"]
+__all__ = ["flight_figure", "plot_flight", "eom_figure", "plot_eom", "save_atomic", "ROTOR_COLOURS", "ROTOR_MARKERS",
+           "rotor_colour"]  # fmt: skip
 
 #: One colour per motor 1..10 (matplotlib's tab10, which keeps them apart; a hexacopter uses the first six).
 ROTOR_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink",
@@ -49,12 +50,12 @@ def _plt():
     return plt
 
 
-def save_atomic(fig, path: str | Path) -> Path:
+def save_atomic(fig, path: str | Path, dpi: float = 110) -> Path:
     """Save a figure through a temporary file and rename it."""
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp.{os.getpid()}{path.suffix}")
     try:
-        fig.savefig(tmp, dpi=110, format="png")
+        fig.savefig(tmp, dpi=dpi, format="png")
         os.replace(tmp, path)
     finally:
         if tmp.exists():
@@ -62,33 +63,39 @@ def save_atomic(fig, path: str | Path) -> Path:
     return path
 
 
-def _legend_outside(ax, **kw) -> None:
+def _legend_outside(ax, fontsize: float = 9, **kw) -> None:
     """The legend to the right of the axes, outside the data."""
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8, frameon=False, **kw)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=fontsize, frameon=False, **kw)
 
 
 def _legend_above(ax) -> None:
     """A one-row legend just above the axes, outside the data."""
     n = len(ax.get_legend_handles_labels()[0])
     ncol = n if n <= 3 else 2
-    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), borderaxespad=0.2, fontsize=7, frameon=False, ncol=ncol)
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), borderaxespad=0.2, fontsize=9, frameon=False, ncol=ncol)
 
 
-def _rotor_lines(ax, t, omega, dead=(), off=(), kill_s=None, switch_s=None) -> None:
-    """Rotor speeds, one colour per motor: failed motors dashed from the kill on, and motors
+#: One marker per motor 1..10, so that motors at the same speed (a hover, a symmetric pair) stay apart.
+ROTOR_MARKERS = ("o", "s", "^", "v", "D", "P", "X", "*", "<", ">")
+
+
+def _rotor_lines(ax, t, omega, dead=(), off=(), kill_s=None, switch_s=None, markers: int = 10) -> None:
+    """Rotor speeds, one colour and one marker per motor: failed motors dashed from the kill on, and motors
     that the failure trim turns off dotted from the controller switch on.
 
-    Widths decrease from motor 1 to motor n, so that equal speeds (a hover)
-    show as nested bands in every colour rather than as the last line drawn;
-    the dashes of the failed motors are staggered, so that several of them at
-    0 rad/s alternate colours along the line.
+    Motors at the same speed (a hover, a symmetric pair, several dead ones at 0 rad/s) stay apart: each
+    motor's ``markers`` markers sit at times of its own (staggered by motor, so that coinciding lines show
+    every motor's marker in turn), and the dashes of the failed motors are staggered (several at 0 rad/s
+    alternate colours along the line).
     """
     n = omega.shape[1]
     dead = [i for i in range(n) if i in dead]
     on = 4.0
+    every = max(len(t) // max(markers, 1), 1)
     for i in range(n):
         colour = rotor_colour(i, n)
-        lw = 4.5 - 3.5 * i / max(n - 1, 1)
+        lw = 1.8
+        mark = {"marker": ROTOR_MARKERS[i % len(ROTOR_MARKERS)], "ms": 6.5, "mec": "white", "mew": 0.6}
         label = f"motor {i + 1}"
         if i in dead:
             k = dead.index(i)
@@ -96,22 +103,25 @@ def _rotor_lines(ax, t, omega, dead=(), off=(), kill_s=None, switch_s=None) -> N
             style = {"lw": 2.0, "ls": (k * on, (on, on * (len(dead) - 1) or on))}
             label += " (failed)"
         elif i in off:
-            since, style = switch_s, {"lw": max(lw, 2.0), "ls": ":"}
+            since, style = switch_s, {"lw": 2.0, "ls": ":"}
             label += " (off: trim)"
         else:
             since, style = None, {"lw": lw, "ls": "-"}
+        offset = (i * every) // n  # this motor's markers between the others'
         start = 0 if since is None else int(np.searchsorted(t, since - 1e-9))
         if start > 0:  # as the others until the event, joined to the styled rest
-            ax.plot(t[: start + 1], omega[: start + 1, i], color=colour, lw=lw)
+            ax.plot(t[: start + 1], omega[: start + 1, i], color=colour, lw=lw, markevery=(offset, every), **mark)
         if start < len(t):
-            ax.plot(t[start:], omega[start:, i], color=colour, label=label if i not in dead else None, **style)
+            rest = (offset - start) % every
+            ax.plot(t[start:], omega[start:, i], color=colour, label=label if i not in dead else None,
+                    markevery=(rest, every), **mark, **style)  # fmt: skip
         if i in dead:  # legend entry without the stagger, which could leave a short handle blank
-            ax.plot([], [], color=colour, lw=2.0, ls="--", label=label)
+            ax.plot([], [], color=colour, lw=2.0, ls="--", label=label, **mark)
     ax.set_ylabel("rotor speed\nΩ [rad/s]")
 
 
 def flight_figure(rec, verdict_text: str | None = None):
-    """Roll and pitch, yaw rate, position error and rotor speeds of a flight, events marked.
+    """Roll and pitch, heading, yaw rate, position error and rotor speeds of a flight, events marked.
 
     Parameters
     ----------
@@ -122,24 +132,36 @@ def flight_figure(rec, verdict_text: str | None = None):
     Returns
     -------
     matplotlib.figure.Figure
-        Four axes sharing time: roll and pitch [deg]; yaw rate r [rad/s];
-        position error x, y, z about the setpoint (NED) [m]; rotor speeds
-        [rad/s] (failed motors dashed). The kill (a wide red band), the
+        Five axes sharing time: roll and pitch [deg]; the heading error about
+        the setpoint's heading, wrapped to (-180, 180] deg, with the band
+        within which the verdict calls the heading held
+        (:data:`~hexfail_mj.results.metrics.HEADING_HELD`); yaw rate r
+        [rad/s]; position error x, y, z about the setpoint (NED) [m]; rotor
+        speeds [rad/s] (failed motors dashed). The kill (a wide red band), the
         controller switch (a black dashed line) and an early end (a grey
         dotted line) are marked on every axis.
     """
+    from ..results.metrics import HEADING_HELD
+
     plt = _plt()
-    fig, axes = plt.subplots(4, 1, figsize=(10, 9.5), sharex=True)
+    fig, axes = plt.subplots(5, 1, figsize=(10, 11.5), sharex=True)
     t = rec.t_s
+    sp = rec.setpoint_at(t) if hasattr(rec, "setpoint_at") else np.broadcast_to(rec.setpoint, (len(t), 4))
     ax = axes[0]
     for j, name in ((3, "roll φ"), (4, "pitch θ")):
         ax.plot(t, np.degrees(rec.x[:, j]), label=name)
     ax.set_ylabel("attitude [deg]")
     ax = axes[1]
+    held = np.degrees(HEADING_HELD)
+    ax.axhspan(-held, held, color="tab:green", alpha=0.15, lw=0, label=f"heading held (±{held:g}°)")
+    err = np.degrees((rec.x[:, 5] - sp[:, 3] + np.pi) % (2 * np.pi) - np.pi)
+    err[1:][np.abs(np.diff(err)) > 180.0] = np.nan  # no vertical line where the error wraps
+    ax.plot(t, err, color="tab:purple", label="heading error ψ - ψ_sp")
+    ax.set_ylabel("heading error\n[deg]")
+    ax = axes[2]
     ax.plot(t, rec.x[:, 11], color="tab:green", label="yaw rate r")
     ax.set_ylabel("yaw rate\nr [rad/s]")
-    ax = axes[2]
-    sp = rec.setpoint_at(t) if hasattr(rec, "setpoint_at") else np.broadcast_to(rec.setpoint, (len(t), 4))
+    ax = axes[3]
     for j, name in ((0, "x (north)"), (1, "y (east)"), (2, "z (down)")):
         ax.plot(t, rec.x[:, j] - sp[:, j], label=name)  # about the setpoint flown (a landing's descends)
     ax.set_ylabel("position error\nabout setpoint [m]")
@@ -149,8 +171,8 @@ def flight_figure(rec, verdict_text: str | None = None):
     if len({f.t_s for f in rec.failures}) > 1:
         kill = {f.index: f.t_s for f in rec.failures}
     switch = next((e[0] for e in rec.events if e[1] == "switch"), None)
-    _rotor_lines(axes[3], t, rec.omega, failed, off, kill, switch)
-    axes[3].set_xlabel("time [s]")
+    _rotor_lines(axes[4], t, rec.omega, failed, off, kill, switch)
+    axes[4].set_xlabel("time [s]")
     for k, ax in enumerate(axes):
         _mark_events(ax, rec, labels=k == 0)
         ax.grid(True, alpha=0.3)
@@ -214,7 +236,8 @@ def eom_figure(rec, title: str, caption: str | None = None, failed=()):
         Columns by motion: translation (position, velocity, ΔT [N]), roll and
         pitch (φ θ, p q, ΔM_φ ΔM_θ [N m]), yaw (ψ, r, ΔM_ψ [N m]); so that a
         diverging ψ or r (a yaw-released case) does not flatten φ and θ, and
-        N and N m never share an axis. Below them, the rotor speeds.
+        N and N m never share an axis. Below the first column, on its time
+        axis, the rotor speeds (one colour and marker per motor).
         Commanded inputs are solid, realised ones dashed.
     """
     from ..analysis.linear_model import STATE_NAMES
@@ -249,7 +272,9 @@ def eom_figure(rec, title: str, caption: str | None = None, failed=()):
     states(axes[0][2], (5,), "yaw ψ [rad]")
     states(axes[1][2], (11,), "yaw rate r [rad/s]")
     inputs(axes[2][2], 3, "M_ψ", "N m")
-    rot = fig.add_subplot(grid[3, :])
+    # under the translation column, on its time axis (a strip across the three columns had a time axis of
+    # its own); its legend in the cell beside it
+    rot = fig.add_subplot(grid[3, 0], sharex=axes[2][0])
     _rotor_lines(rot, t, rec.omega, tuple(i - 1 for i in failed))
     rot.set_xlabel("time [s]")
     for ax in [a for row in axes for a in row]:

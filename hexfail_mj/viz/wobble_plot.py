@@ -7,67 +7,101 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_wobble"]
+__all__ = ["plot_wobble", "wobble_figure", "FIGSIZE", "DPI", "FONT_PT"]
 
 PANELS = (
-    ("peak_tilt_deg", "peak tilt [deg]", "log"),
-    ("rms_tilt_deg", "RMS tilt [deg]", "log"),
+    ("peak_tilt_deg", "peak tilt [deg]", "symlog"),
+    ("rms_tilt_deg", "RMS tilt [deg]", "symlog"),
     ("altitude_offset_m", "mean altitude offset, up + [m]", "symlog"),
     ("final_yaw_rate_rad_s", "|final yaw rate| [rad/s]", "linear"),
 )
+#: The figure's size [in] and resolution [dpi]: 1300 x 820 pixels, its text at FONT_PT or more at 100 %.
+FIGSIZE, DPI, FONT_PT = (13.0, 8.2), 100, 10.0
+#: MuJoCo solid, the EOM dashed.
+MODEL_STYLES = (("mujoco", "-", "MuJoCo"), ("eom", "--", "EOM (A1-A12 with motors)"))
 
 
-def plot_wobble(sweep: dict, case: str, path, title: str) -> Path:
-    """One PNG: the four metrics against the motor time constant, a line per J_r; MuJoCo solid, EOM dashed.
+def _inertia(J: float) -> str:
+    return "J_r = 0" if J == 0 else f"J_r = {J * 1e4:g}e-4 kg m²"
 
-    Runs that were lost are drawn as crosses (their metrics cover the flight up to the loss); MuJoCo
-    runs refused by ``FlightConfig.validate`` (J_r > 0 with a lag under 20 ms: unstable sampled yaw loop)
-    as hollow squares; the grid points where the healthy vehicle cannot hold its hover are listed. The yaw
-    panel also shows the critical spin rate of the attitude loop (dotted, one per J_r).
+
+def wobble_figure(sweep: dict, case: str, title: str):
+    """The four metrics of one case against the motor time constant and the healthy-hover map.
+
+    Two rows of three axes: peak tilt, RMS tilt, altitude offset; the final yaw rate (with the attitude
+    loop's critical spin rate dotted), the healthy hover per grid point, and the legends. One colour per
+    rotor inertia J_r, MuJoCo solid and the EOM dashed; runs that were lost are crosses (their metrics
+    cover the flight up to the loss), MuJoCo runs refused by ``FlightConfig.validate`` (J_r > 0 with a lag
+    under the sampled yaw loop's limit) hollow squares (flown anyway). Zero is drawn at zero (symmetric-log
+    axes where a metric spans decades). Every text is at least :data:`FONT_PT` points.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
     runs = [r for r in sweep["runs"] if r.case == case]
     Js = sorted({r.J_r for r in runs})
     taus = sorted({r.motor_tau_s for r in runs})
     colours = plt.cm.viridis(np.linspace(0.0, 0.85, len(Js)))
-    fig, axes = plt.subplots(1, 5, figsize=(22, 4.6), gridspec_kw={"width_ratios": [1, 1, 1, 1, 0.8]})
-    for ax, (key, label, scale) in zip(axes, PANELS, strict=False):
-        for J, colour in zip(Js, colours, strict=True):
-            for model, style in (("mujoco", "-"), ("eom", "--")):
-                sel = sorted((r for r in runs if r.J_r == J and r.model == model), key=lambda r: r.motor_tau_s)
-                if not sel:
-                    continue
-                tau_ms = np.array([r.motor_tau_s * 1e3 for r in sel])
-                v = np.array([getattr(r, key) for r in sel])
-                v = np.abs(v) if key == "final_yaw_rate_rad_s" else v
-                v = np.maximum(v, 1e-4) if scale == "log" else v
-                ax.plot(tau_ms, v, style, color=colour, label=f"J_r {J:.0e} {model}" if key == PANELS[0][0] else None)
-                lost = np.array([r.lost_s is not None for r in sel])
-                ax.plot(tau_ms[lost], v[lost], "x", color=colour, ms=9, mew=2)
-                refused = np.array([r.refused for r in sel])
-                ax.plot(tau_ms[refused], v[refused], "s", mfc="none", color=colour, ms=9)
-            if key == "final_yaw_rate_rad_s":
-                crit = [(t * 1e3, sweep["critical_spin_rad_s"].get((case, J, t), math.inf)) for t in taus if t > 0]
-                ax.plot([c[0] for c in crit], [c[1] for c in crit], ":", marker=".", color=colour, lw=2)
-        ax.set_xlabel("motor time constant [ms]")
-        ax.set_ylabel(label)
-        ax.set_yscale(scale, **({"linthresh": 1e-3} if scale == "symlog" else {}))
-        ax.grid(True, alpha=0.3)
-    axes[3].set_ylim(0, 400)
-    axes[3].text(0.02, 0.97, "dotted: critical spin rate of the\nattitude loop (frozen-r linearisation)",
-                 transform=axes[3].transAxes, va="top", fontsize=8)  # fmt: skip
-    _healthy_panel(axes[4], sweep["healthy_held"], Js, taus)
-    fig.legend(loc="lower center", ncol=len(Js) * 2, fontsize=8, frameon=False)
-    fig.suptitle(f"{title}\nx: lost;  hollow square: refused by validate() (flown anyway)", fontsize=10)
-    fig.tight_layout(rect=(0, 0.08, 1, 0.93))
-    path = Path(path)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    with plt.rc_context({"font.size": FONT_PT + 1, "axes.titlesize": FONT_PT + 1, "legend.fontsize": FONT_PT + 1,
+                         "xtick.labelsize": FONT_PT, "ytick.labelsize": FONT_PT}):  # fmt: skip
+        fig, grid = plt.subplots(2, 3, figsize=FIGSIZE, dpi=DPI)
+        axes = [grid[0, 0], grid[0, 1], grid[0, 2], grid[1, 0]]
+        for ax, (key, label, scale) in zip(axes, PANELS, strict=True):
+            for J, colour in zip(Js, colours, strict=True):
+                for model, style, _ in MODEL_STYLES:
+                    sel = sorted((r for r in runs if r.J_r == J and r.model == model), key=lambda r: r.motor_tau_s)
+                    if not sel:
+                        continue
+                    tau_ms = np.array([r.motor_tau_s * 1e3 for r in sel])
+                    v = np.array([getattr(r, key) for r in sel])
+                    v = np.abs(v) if key == "final_yaw_rate_rad_s" else v
+                    ax.plot(tau_ms, v, style, color=colour, lw=2.0)
+                    lost = np.array([r.lost_s is not None for r in sel])
+                    ax.plot(tau_ms[lost], v[lost], "x", color=colour, ms=10, mew=2.5)
+                    refused = np.array([r.refused for r in sel])
+                    ax.plot(tau_ms[refused], v[refused], "s", mfc="none", color=colour, ms=10, mew=1.5)
+                if key == "final_yaw_rate_rad_s":
+                    crit = [(t * 1e3, sweep["critical_spin_rad_s"].get((case, J, t), math.inf)) for t in taus if t > 0]
+                    ax.plot([c[0] for c in crit], [c[1] for c in crit], ":", marker=".", color=colour, lw=2)
+            ax.set_xlabel("motor time constant [ms]")
+            ax.set_ylabel(label)
+            if scale == "symlog":  # decades, and a zero at zero (a log axis has none)
+                ax.set_yscale("symlog", linthresh=1e-2 if key != "altitude_offset_m" else 1e-3)
+                if key != "altitude_offset_m":
+                    ax.set_ylim(bottom=0.0)
+            ax.grid(True, alpha=0.3)
+        axes[3].set_ylim(0, 400)
+        axes[3].set_title("dotted: critical spin rate of the attitude loop\n(frozen-r linearisation)")
+        _healthy_panel(grid[1, 1], sweep["healthy_held"], Js, taus)
+        leg = grid[1, 2]
+        leg.axis("off")
+        inertia = [Line2D([], [], color=c, lw=3, label=_inertia(J)) for J, c in zip(Js, colours, strict=True)]
+        first = leg.legend(handles=inertia, title="rotor inertia", loc="upper left", frameon=False)
+        leg.add_artist(first)
+        marks = [Line2D([], [], color="k", ls=style, lw=2, label=name) for _, style, name in MODEL_STYLES] + [
+            Line2D([], [], color="k", ls="none", marker="x", ms=10, mew=2.5, label="lost"),
+            Line2D([], [], color="k", ls="none", marker="s", mfc="none", ms=10, label="refused by validate()"),
+        ]
+        leg.legend(handles=marks, title="model and marks", loc="lower left", frameon=False)
+        fig.suptitle(title, fontsize=FONT_PT + 2)
+        fig.tight_layout()
+    return fig
+
+
+def plot_wobble(sweep: dict, case: str, path, title: str) -> Path:
+    """Save :func:`wobble_figure` as a PNG; returns the path."""
+    import matplotlib.pyplot as plt
+
+    from .plots import save_atomic
+
+    fig = wobble_figure(sweep, case, title)
+    try:
+        return save_atomic(fig, path, dpi=DPI)
+    finally:
+        plt.close(fig)
 
 
 def _healthy_panel(ax, held: dict, Js, taus) -> None:
@@ -79,11 +113,11 @@ def _healthy_panel(ax, held: dict, Js, taus) -> None:
         for t in taus:
             ok = held.get((J, t))
             if ok is not None:
-                ax.plot(t * 1e3, J * 1e4, "o" if ok else "x", color="#2a9d3f" if ok else "#c0392b", ms=9, mew=2)
+                ax.plot(t * 1e3, J * 1e4, "o" if ok else "x", color="#2a9d3f" if ok else "#c0392b", ms=10, mew=2.5)
     J_fine = np.linspace(0.0, max(Js) if Js else 3e-4, 50)
-    ax.plot([min_motor_tau_s(PAPER.replace(J_r=float(J))) * 1e3 for J in J_fine], J_fine * 1e4, "k:")
+    ax.plot([min_motor_tau_s(PAPER.replace(J_r=float(J))) * 1e3 for J in J_fine], J_fine * 1e4, "k:", lw=2)
     ax.set_xlim(-3, max(taus) * 1e3 + 5 if taus else 55)
     ax.set_xlabel("motor time constant [ms]")
-    ax.set_ylabel("J_r [1e-4 kg m^2]")
-    ax.set_title("healthy hover (MuJoCo): o held, x not;\ndotted: sampled yaw-loop limit (Eq 16)", fontsize=9)
+    ax.set_ylabel("J_r [1e-4 kg m²]")
+    ax.set_title("healthy hover (MuJoCo): o held, x not;\ndotted: sampled yaw-loop limit (Eq 16)")
     ax.grid(True, alpha=0.3)
