@@ -185,8 +185,52 @@ def test_heading_fan_is_at_most_one_turn():
 
 
 def test_camera_keeps_the_setpoint_in_view():
+    """Near the setpoint (within 0.8 hover distances, 2.08 m for Table 1) the camera frames both; farther it
+    returns to the vehicle, continuously (issue 19, item 10: 8.5 m above its setpoint the vehicle was a speck
+    at the top edge, under the HUD)."""
     lookat, dist = camera_framing((2.0, 0.0, 2.0), (0.0, 0.0, 2.0))
     assert lookat == pytest.approx((1.0, 0.0, 2.0)) and dist == pytest.approx(video.CAMERA_DISTANCE_M + 2.2)
+    F = video.CAMERA_FRAMED_SPAN * video.CAMERA_DISTANCE_M
+    lookat, dist = camera_framing((0.0, 0.0, 10.25), (0.0, 0.0, 2.0))  # 8.25 m above (realistic Case 5)
+    assert lookat == pytest.approx((0.0, 0.0, 10.25 - F * F / (2 * 8.25)))
+    assert dist == pytest.approx(2.6 + 1.1 * F**2 / 8.25)
+    edge = [camera_framing((0.0, 0.0, 2.0 + F + e), (0.0, 0.0, 2.0)) for e in (-1e-9, 1e-9)]
+    assert edge[0][1] == pytest.approx(edge[1][1], abs=1e-8)
+
+
+def test_climbing_vehicle_stays_large_and_clear_of_the_hud(monkeypatch):
+    """A vehicle 8 m above its setpoint: its discs fill as much of the frame as in a hover (within 25 %), in
+    the middle half of its height, below the HUD's box; the key to the aids (heading fan, setpoint, trail, red
+    rotors; issue 19, item 10: the fan was not explained) is drawn at the top right with the HUD, in the aids'
+    colours, where it fits beside the HUD (640 x 480 here)."""
+    hover = fly(FlightConfig(duration_s=0.3))
+    q, x = hover.qpos.copy(), hover.x.copy()
+    q[:, 2] += 8.0
+    x[:, 2] -= 8.0
+    high = dataclasses.replace(hover, qpos=q, x=x)
+
+    def discs(rec):
+        img = render_last(rec, monkeypatch, keep=(), hud=False)
+        rows, cols = np.nonzero((img.max(axis=2) - img.min(axis=2)) > 90)
+        return rows.min(), rows.max(), cols.max() - cols.min() + 1
+
+    top, bottom, width = discs(high)
+    assert width == pytest.approx(discs(hover)[2], rel=0.25)
+    assert 240 / 4 < top and bottom < 3 * 240 / 4
+    lines = video.key_lines(10.0)
+    assert [[text.strip() for text, _ in parts] for parts in lines] == [
+        ["arrow: heading, fan: turn in 1/10 s"], ["setpoint", "path 3 s", "failed"]]  # fmt: skip
+    assert [rgb for parts in lines for _, rgb in parts][:3] == [(255, 230, 0), (255, 0, 255), (0, 230, 255)]
+
+    def frame(hud):
+        if not hud:
+            monkeypatch.setattr(video, "hud_text", lambda rec, t: " ")
+        (out,) = [f.astype(int) for _, f in iter_frames(high, 640, 480, 10, None, times=[0.3])]
+        monkeypatch.undo()
+        return out
+
+    drawn = np.any(frame(True) != frame(False), axis=2)
+    assert drawn[:40, 400:].sum() > 300 and not drawn[:, 340:380].any()  # the key top right, apart from the HUD
 
 
 def render_last(rec, monkeypatch, keep=None, hud=True):

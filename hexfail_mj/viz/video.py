@@ -3,7 +3,8 @@
 Frames are taken at simulation times k / fps from the record (see
 :func:`video_timeline`). Each shows the vehicle from a camera that follows
 it, as far away as the vehicle is large (:func:`camera_distance`), backing off
-as it drifts so that the setpoint stays in view (:func:`camera_framing`), with:
+as it drifts so that the setpoint stays in view while it is near, and following
+the vehicle when it is far (:func:`camera_framing`), with:
 
 * the failed rotors red from the kill on;
 * the setpoint (a magenta ball, a line down to the floor, and a line from
@@ -13,7 +14,8 @@ as it drifts so that the setpoint stays in view (:func:`camera_framing`), with:
   vehicle turned during the last frame interval, so that the sense and the
   speed of a spin read at any rate, even where the vehicle itself strobes;
 * a HUD: time, failed motors, controller switch, position error about the
-  setpoint (NED) and yaw rate; over the last :data:`VERDICT_S` seconds a
+  setpoint (NED) and yaw rate, and at the top right a key to these aids
+  (:func:`key_lines`); over the last :data:`VERDICT_S` seconds a
   verdict banner (the last frame is held when the flight ended too soon
   after the kill to show it that long).
 
@@ -47,6 +49,7 @@ __all__ = [
     "scene_decorations",
     "camera_framing",
     "camera_distance",
+    "key_lines",
     "Decoration",
     "VERDICT_S",
     "TRAIL_S",
@@ -497,8 +500,14 @@ def camera_distance(airframe=None) -> float:
     return max(CAMERA_MIN_DISTANCE_M, scaled)
 
 
+#: How far apart (in hover distances) the vehicle and the setpoint may be and both stay framed; beyond, the
+#: camera follows the vehicle (the line to the setpoint shows where it is, the HUD how far).
+CAMERA_FRAMED_SPAN = 0.8
+
+
 def camera_framing(vehicle, setpoint, distance_m: float = CAMERA_DISTANCE_M) -> tuple[tuple, float]:
-    """Camera target and distance that keep both the vehicle and the setpoint in view.
+    """Camera target and distance that keep the vehicle large and central, and the setpoint in view while
+    it is near.
 
     Parameters
     ----------
@@ -510,13 +519,19 @@ def camera_framing(vehicle, setpoint, distance_m: float = CAMERA_DISTANCE_M) -> 
     Returns
     -------
     lookat : tuple of 3 floats
-        Midway between them.
+        Midway between them while they are at most F = ``CAMERA_FRAMED_SPAN * distance_m`` apart;
+        farther (d > F), F^2 / (2 d) from the vehicle towards the setpoint: the camera returns to the
+        vehicle as it goes away, so that it stays large and near the middle of the frame (a vehicle 8 m
+        above its setpoint was a speck at the top edge, under the HUD).
     distance : float
-        ``distance_m`` plus 1.1 times their distance [m].
+        ``distance_m`` plus 1.1 times their distance d, or 1.1 F^2 / d beyond F [m].
     """
     v = [float(c) for c in vehicle]
     s = [float(c) for c in setpoint]
-    return tuple((a + b) / 2 for a, b in zip(v, s, strict=True)), distance_m + 1.1 * math.dist(v, s)
+    apart, framed = math.dist(v, s), CAMERA_FRAMED_SPAN * distance_m
+    span = apart if apart <= framed else framed * framed / apart  # farther: back to the vehicle, continuously
+    w = 0.5 * span / apart if apart > 0 else 0.5
+    return tuple(a + w * (b - a) for a, b in zip(v, s, strict=True)), distance_m + 1.1 * span
 
 
 def iter_frames(
@@ -613,7 +628,10 @@ def iter_frames(
             _add_decorations(mujoco, scn, scene_decorations(rec, t, fps, psi_unwrapped=psi_u))
             mujoco.mjr_render(rect, scn, con)
             mujoco.mjr_readPixels(raw, None, rect, con)
-            _overlay(frame, hud_text(rec, t))
+            text = hud_text(rec, t)
+            right = _overlay(frame, text)
+            if text.strip():
+                _key(frame, fps, right)
             if on and banner:
                 _banner(frame, banner, banner_rgb)
             yield t, frame
@@ -688,14 +706,46 @@ def render_video(
 # ---------------------------------------------------------------------- drawing
 
 
-def _overlay(img, text: str, x0: int = 8, y0: int = 8) -> None:
-    """Draw the HUD text on a darkened box onto img (H, W, 3) in place.
+def _overlay(img, text: str, x0: int = 8, y0: int = 8) -> int:
+    """Draw the HUD text on a darkened box onto img (H, W, 3) in place; returns the box's right edge [px].
 
     Glyphs are rasterised once per size by Pillow (:class:`_Atlas`) and
     composed into lines with numpy (the lines that do not change are
     cached), so a frame's HUD costs a few array operations per line.
     """
-    _text_box(img, text, _Atlas.get(max(7, round(img.shape[0] / 32))), x0, y0, None)
+    return _text_box(img, text, _Atlas.get(max(7, round(img.shape[0] / 32))), x0, y0, None)
+
+
+def key_lines(fps: float) -> list[list[tuple[str, tuple]]]:
+    """The key to the scene's aids (drawn top right, each part in its aid's colour): the heading arrow and
+    its fan (the turn over the last frame interval, 1/fps); the setpoint, the trail and the red of a failed
+    rotor. Lines of (text, rgb) parts."""
+    rgb = [tuple(round(255 * c) for c in rgba[:3]) for rgba in (HEADING_RGBA, SETPOINT_RGBA, TRAIL_RGBA)]
+    return [
+        [(f"arrow: heading, fan: turn in 1/{fps:g} s", rgb[0])],
+        [("setpoint", rgb[1]), (f"  path {TRAIL_S:g} s", rgb[2]), ("  failed", (255, 90, 80))],  # FAILED_RGBA, lighter
+    ]
+
+
+def _key(img, fps: float, left: int) -> None:
+    """Draw :func:`key_lines` in a darkened box at the top right of img, in smaller type than the HUD, if it
+    fits right of ``left`` (the HUD box's right edge) [px]."""
+    import numpy as np
+
+    atlas = _Atlas.get(max(7, round(img.shape[0] / 40)))
+    masks = [np.concatenate([atlas.line(text, rgb) for text, rgb in parts], axis=1) for parts in key_lines(fps)]
+    w = max(m.shape[1] for m in masks) + 12
+    h = len(masks) * atlas.line_h + 8
+    x0 = img.shape[1] - w - 4
+    if x0 < left + 8:  # a narrow frame: the HUD first
+        return
+    box = img[4 : 4 + h, x0 : x0 + w]
+    box //= 3
+    for row, m in enumerate(masks):
+        region = box[4 + row * atlas.line_h : 4 + row * atlas.line_h + m.shape[0], 6 : 6 + m.shape[1]]
+        rh, rw = region.shape[:2]
+        if rh and rw:
+            np.maximum(region, m[:rh, :rw], out=region)
 
 
 def _banner(img, text: str, rgb) -> None:
@@ -707,7 +757,8 @@ def _banner(img, text: str, rgb) -> None:
     _text_box(img, text, atlas, x0, y0, rgb)
 
 
-def _text_box(img, text: str, atlas, x0: int, y0: int, rgb) -> None:
+def _text_box(img, text: str, atlas, x0: int, y0: int, rgb) -> int:
+    """The lines of ``text`` in a darkened box from (x0, y0); returns the box's right edge [px]."""
     import numpy as np
 
     masks = [atlas.line(line, rgb) for line in text.split("\n")]
@@ -721,6 +772,7 @@ def _text_box(img, text: str, atlas, x0: int, y0: int, rgb) -> None:
         rh, rw = region.shape[:2]
         if rh and rw:
             np.maximum(region, m[:rh, :rw], out=region)
+    return max(0, x0 - 4) + w
 
 
 class _Atlas:
