@@ -164,6 +164,20 @@ def test_residual_finds_every_single_total_failure_within_0_1_s(layout):
         assert d["motors"] == [m] and d["effectiveness"] == [0.0] and 0 < d["delay_s"] <= 0.1, (layout, m, d)
 
 
+def test_residual_with_a_20_ms_motor_lag():
+    """With first-order motors (tau = 20 ms) the detector (which models the lag) still names a single total
+    loss, later than without lag: 74 ms against 39 ms (docs/method.md)."""
+    from hexfail_mj.analysis.airframe import PAPER
+
+    lagged = fly(
+        FlightConfig(failures="1@1.0", duration_s=1.3, detect="residual", airframe=PAPER.replace(motor_tau_s=0.02))
+    )
+    plain = fly(FlightConfig(failures="1@1.0", duration_s=1.3, detect="residual"))
+    (d,), (d0,) = lagged.detections, plain.detections
+    assert d["motors"] == [1] and d["effectiveness"] == [0.0]
+    assert d["delay_s"] == pytest.approx(0.074, abs=0.0015) and d0["delay_s"] == pytest.approx(0.039, abs=0.0015)
+
+
 @pytest.mark.parametrize("motor", [2, 5])
 def test_residual_estimates_a_half_loss_within_0_1(motor):
     """A 50 % loss: found, the right motor, eta within +-0.1 of 0.5; the flight then recovers."""
