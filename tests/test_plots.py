@@ -218,10 +218,15 @@ def test_campaign_plot_title_names_the_conditions():
     from hexfail_mj.sim.campaign import CampaignConfig
 
     plain = plot_title(CampaignConfig(sets=((1,),), runs=5))
-    assert plain.startswith("paper, paper, 5 runs per set") and "wind" not in plain and "landing" not in plain
+    assert plain.startswith("paper airframe, paper controller, 5 runs per set")  # "paper, paper" said neither
+    assert "wind" not in plain and "landing" not in plain
     windy = plot_title(CampaignConfig(sets=((1,),), runs=5, airframe="octo-x", land=True, turbulence="light",
                                       wind_speed_range_m_s=(0.0, 8.0)))  # fmt: skip
-    assert windy.startswith("octo-x, paper") and "landing at 0.5 m/s" in windy and "wind 0-8 m/s" in windy
+    assert (
+        windy.startswith("octo-x airframe, paper controller")
+        and "landing at 0.5 m/s" in windy
+        and "wind 0-8 m/s" in windy
+    )
     assert "light turbulence" in windy
 
 

@@ -274,7 +274,8 @@ def earlier_rate(path: Path) -> tuple[float | None, str | None]:
 def plot_title(cfg) -> str:
     """campaign.png's title: the vehicle, controller, runs, and the conditions the runs flew in (landing, wind,
     turbulence, sensor noise, ground effect) when they are not the paper's still air."""
-    parts = [f"{cfg.airframe.name}, {cfg.controller}" + ("" if cfg.lqr == "paper" else f" ({cfg.lqr} LQR)"),
+    lqr = "" if cfg.lqr == "paper" else f" ({cfg.lqr} LQR)"
+    parts = [f"{cfg.airframe.name} airframe, {cfg.controller} controller{lqr}",
              f"{cfg.runs} runs per set, {cfg.duration_s:g} s each",
              f"kills in {cfg.kill_window_s[0]:g}-{cfg.kill_window_s[1]:g} s", f"seed {cfg.seed}"]  # fmt: skip
     if cfg.land:
