@@ -164,6 +164,20 @@ def test_residual_finds_every_single_total_failure_within_0_1_s(layout):
         assert d["motors"] == [m] and d["effectiveness"] == [0.0] and 0 < d["delay_s"] <= 0.1, (layout, m, d)
 
 
+def test_residual_with_a_20_ms_motor_lag():
+    """With first-order motors (tau = 20 ms) the detector (which models the lag) still names a single total
+    loss, later than without lag: 74 ms against 39 ms (docs/method.md)."""
+    from hexfail_mj.analysis.airframe import PAPER
+
+    lagged = fly(
+        FlightConfig(failures="1@1.0", duration_s=1.3, detect="residual", airframe=PAPER.replace(motor_tau_s=0.02))
+    )
+    plain = fly(FlightConfig(failures="1@1.0", duration_s=1.3, detect="residual"))
+    (d,), (d0,) = lagged.detections, plain.detections
+    assert d["motors"] == [1] and d["effectiveness"] == [0.0]
+    assert d["delay_s"] == pytest.approx(0.074, abs=0.0015) and d0["delay_s"] == pytest.approx(0.039, abs=0.0015)
+
+
 @pytest.mark.parametrize("motor", [2, 5])
 def test_residual_estimates_a_half_loss_within_0_1(motor):
     """A 50 % loss: found, the right motor, eta within +-0.1 of 0.5; the flight then recovers."""
@@ -213,6 +227,21 @@ def test_no_false_alarm_in_50_healthy_campaign_runs(tmp_path, capsys):
     assert residual["detection_delay_s"]["p95"] <= 0.1 and residual["success_rate"] == 1.0
     assert none["detector"] == "none" and none["missed"] == 20 and none["lost"] == 20
     assert none["missed_runs"] == 20 and residual["missed_runs"] == 0
+    # the printed tables fit in 100 columns (issue 19, item 9: the one table was 191 wide) and keep every
+    # figure; campaign.csv has the missed runs beside the missed motors
+    from hexfail_mj.results.campaign_report import table
+
+    text = table([residual, none])
+    assert max(len(line) for line in text.splitlines()) <= 100
+    d = residual["detection_delay_s"]
+    delay = f"{1000 * d['p50']:.0f}/{1000 * d['p95']:.0f}"
+    assert [line for line in text.splitlines() if line.startswith("1 ")][-2:] == [
+        f"1       residual     100%  {delay:>18}                 0/0             0",
+        "1       none           0%                   -               20/20             0",
+    ]
+    head, res_line, none_line = (tmp_path / "b" / "campaign.csv").read_text().splitlines()
+    cols = head.split(",")
+    assert none_line.split(",")[cols.index("missed_runs")] == "20" and res_line.split(",")[cols.index("missed")] == "0"
 
 
 def test_missed_detections_count_runs_and_motors():
