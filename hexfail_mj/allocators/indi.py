@@ -97,7 +97,9 @@ class IndiController:
         self.f_act = _Butter2(FILTER_HZ, self.rate, u0)
         self.f_rate = _Butter2(FILTER_HZ, self.rate, np.asarray(x[9:12], dtype=float))
         self.rate_prev = self.f_rate.y.copy()
-        self.du_prev = np.zeros(n)
+        self.f_spin = _Butter2(FILTER_HZ, self.rate, np.zeros(n))
+        self.spin_prev = np.zeros(n)
+        self.f_h = _Butter2(FILTER_HZ, self.rate, np.zeros(3))
         self.alpha = 1.0 - math.exp(-1.0 / (self.rate * p.motor_tau_s)) if p.motor_tau_s > 0 else 1.0
         self.state = "flying"
 
@@ -126,36 +128,44 @@ class IndiController:
             if ctrl.state is None:
                 ctrl._start(p, x)
             G2 = np.zeros((4, n))
-            G2[1:4] = Iinv[:, 2:3] * (-p.J_r * spin * ctrl.alpha * ctrl.rate / (2.0 * om_bar))[None, :]
+            if p.motor_tau_s > 0:
+                G2[1:4] = Iinv[:, 2:3] * (-p.J_r * spin / (p.motor_tau_s * 2.0 * om_bar))[None, :]
             G = (G1 + G2)[rows]
             # filtered angular acceleration and actuator state
             w_f = ctrl.f_rate(np.asarray(x[9:12], dtype=float))
             w_dot = (w_f - ctrl.rate_prev) * ctrl.rate
+            # hybrid INDI: the fast known terms (Euler's -w x I w and Eq 15's gyroscopic torque) taken out of the
+            # filtered acceleration and put back unfiltered
+            w = np.asarray(x[9:12], dtype=float)
+            wR = float(p.spin_axis_sign() @ np.sqrt(np.maximum(ctrl.act, 0.0)))
+            h = Iinv @ (-np.cross(w, p.inertia_tensor @ w) + p.J_r * wR * np.array([-w[1], w[0], 0.0]))
+            w_dot = w_dot - ctrl.f_h(h) + h
             ctrl.rate_prev = w_f.copy()
             u_f = ctrl.f_act(ctrl.act) * alive
+            s_f = ctrl.f_spin(ctrl.spin_prev) * alive
             # outer loop: desired acceleration (NED), then thrust and attitude
             phi, theta, psi = x[3], x[4], x[5]
             kp, kd = GAINS["pos"]
             R = rotation_b2i(phi, theta, psi)
             v_ned = R @ x[6:9]
             a = -kp * (x[0:3] - setpoint[0:3]) - kd * v_ned
-            c, s = math.cos(psi), math.sin(psi)
-            ah = np.array([c * a[0] + s * a[1], -s * a[0] + c * a[1]])  # heading frame
-            f_des = p.g - a[2]  # specific thrust needed along -z [m/s^2]
-            theta_des = -math.atan2(ah[0], f_des)
-            phi_des = math.atan2(ah[1] * math.cos(theta_des), f_des)
-            T_spec = f_des / max(math.cos(phi) * math.cos(theta), 0.3)
+            f = np.array([a[0], a[1], a[2] - p.g])  # specific force wanted, NED [m/s^2]
+            d_b = R.T @ (f / np.linalg.norm(f))  # its direction in the body frame
+            e_r, e_p = d_b[1], -d_b[0]  # reduced attitude error (Sun et al.): thrust axis -z_b onto d_b
+            pr, qr, rr = x[9], x[10], x[11]
+            de_r, de_p = -pr + rr * e_p, -qr - rr * e_r  # its rate in the spinning body frame
+            T_spec = (p.g - a[2]) / max(R[2, 2], 0.3)
             ka, kw = GAINS["att"]
             nu = np.empty(4)
-            nu[1] = ka * (phi_des - phi) - kw * x[9]
-            nu[2] = ka * (theta_des - theta) - kw * x[10]
+            nu[1] = ka * e_r + kw * de_r + rr * de_p
+            nu[2] = ka * e_p + kw * de_p - rr * de_r
             kpsi, kr = GAINS["yaw"]
             nu[3] = kpsi * math.remainder(setpoint[3] - psi, 2 * math.pi) - kr * x[11]
             v = np.empty(4)
             v[0] = T_spec - G1[0] @ u_f
-            v[1:4] = nu[1:4] - w_dot + G2[1:4] @ ctrl.du_prev
+            v[1:4] = nu[1:4] - w_dot + G2[1:4] @ (ctrl.act * alive - u_f + s_f)
             u = _bounded(G, v[rows], u_f, alive, p.omega_max**2 if math.isfinite(p.omega_max) else np.inf)
-            ctrl.du_prev = (u - u_f) * alive
+            ctrl.spin_prev = (u - ctrl.act) * alive
             ctrl.act = ctrl.act + ctrl.alpha * (u - ctrl.act)  # the actuator model, first order
             return np.sqrt(u)
 
