@@ -25,6 +25,13 @@ redesigned), and differs in how that wrench reaches the rotors:
 ``none``
     The healthy allocation forever: the paper's controller that never learns
     of the failure (no switch).
+``indi``
+    Incremental nonlinear dynamic inversion of the attitude (Smeur et al.
+    2016) with its own position loop, and the reduced attitude of Sun et al.
+    (2021) once yaw is given up: at detection the reported motors leave its
+    effectiveness, and where the paper's analysis releases yaw (Eq 29) so does
+    INDI (:mod:`hexfail_mj.core.indi`, tables from :mod:`hexfail_mj.allocators.indi`).
+    It shares no gain with the others (``lqr`` does not apply).
 
 Each is a :class:`~hexfail_mj.core.paper_controller.PaperTables` (arrays, one
 row per configuration: healthy, then the failure set) plus the compiled
@@ -33,7 +40,8 @@ compiled flight loop; a flight switches rows when the controller learns of the
 failure (``detect_delay_s`` after the kill). A new compiled controller is a new
 kind: its arrays as a field of the tables (as ``px4``), its command as a kernel
 with the signature of :func:`~hexfail_mj.core.paper_controller.paper_command_at`
-(fill Omega_r per rotor, return whether it will be clipped), one branch in
+(fill Omega_r per rotor, return whether it will be clipped) plus the run's state row ``st``
+(``Runs.ctl[i]``, sized by :func:`~hexfail_mj.core.indi.state_size` today: INDI's), one branch in
 :func:`~hexfail_mj.core.controllers.command_at`, and its name here.
 
 Your own controller (Python)
@@ -70,8 +78,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .allocators.indi import indi_tables
 from .allocators.px4 import AIRMODES, mix_matrix, rotor_effectiveness
-from .core.controllers import EXTERNAL, PX4
+from .core.controllers import EXTERNAL, INDI, PX4
 from .core.paper_controller import PaperTables, paper_tables
 from .core.px4_mixer import Px4Tables
 
@@ -89,9 +98,9 @@ __all__ = [
 ]
 
 #: The built-in controllers, by name.
-BUILTIN = ("paper", "px4", "none")
-#: Built-in controllers written in Python, flown as a user's are (:mod:`hexfail_mj.allocators.indi`).
-PYTHON_BUILTIN = ("indi",)
+BUILTIN = ("paper", "px4", "none", "indi")
+#: Built-in controllers written in Python, flown as a user's are (none today: INDI is compiled).
+PYTHON_BUILTIN: tuple[str, ...] = ()
 
 
 class ControllerError(ValueError):
@@ -148,7 +157,8 @@ def px4_tables(failed_sets, p, airmode: int = 0) -> Px4Tables:
     )
 
 
-def controller_tables(name: str, controllers, p, airmode: int = 0, K_omega=None) -> PaperTables:
+def controller_tables(name: str, controllers, p, airmode: int = 0, K_omega=None,
+                      control_rate_hz: float = 1000.0) -> PaperTables:  # fmt: skip
     """The compiled core's tables of controller ``name`` for configurations ``controllers``
     (:class:`~hexfail_mj.analysis.controller.Controller` of each failure set, healthy first).
 
@@ -159,6 +169,8 @@ def controller_tables(name: str, controllers, p, airmode: int = 0, K_omega=None)
         tab = tab._replace(minus_K_omega=np.ascontiguousarray(-np.asarray(K_omega, dtype=float)), rotor_feedback=True)
     if name == "px4":
         return tab._replace(kind=PX4, px4=px4_tables([c.trim.failed for c in controllers], p, airmode))
+    if name == "indi":
+        return tab._replace(kind=INDI, indi=indi_tables(controllers, p, control_rate_hz))
     if name in ("paper", "none"):
         return tab
     return tab._replace(kind=EXTERNAL)

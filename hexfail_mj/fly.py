@@ -283,8 +283,8 @@ def _parse(argv):
     if args.viewer:
         from .viz.viewer import display_available
 
-        if ":" in cfg.controller or cfg.controller == "indi":
-            raise UsageError("--viewer flies the compiled controllers (paper, px4, none), not a Python one")
+        if ":" in cfg.controller:
+            raise UsageError("--viewer flies the compiled controllers (paper, px4, none, indi), not a Python one")
         if not display_available():
             raise UsageError(
                 "--viewer needs a display and DISPLAY is unset (film the flight with --video, or run under xvfb-run)"

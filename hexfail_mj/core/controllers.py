@@ -8,6 +8,9 @@ by ``tab.kind`` of the :class:`~.paper_controller.PaperTables`:
 * ``PAPER``: re-trim and allocation of the configuration, Figure 4
   (:func:`~.paper_controller.paper_command_at`);
 * ``PX4``: PX4's multicopter allocation (:func:`px4_command_at`);
+* ``INDI``: incremental nonlinear dynamic inversion with its own outer loop
+  (:func:`~.indi.indi_command_at`; its filters and actuator model in the run's
+  ``Runs.ctl`` row, the ``st`` argument);
 * ``EXTERNAL``: the command was written into ``wr`` from Python (a user's
   controller, the Gymnasium environment); only its saturation is checked.
 
@@ -19,15 +22,16 @@ from __future__ import annotations
 
 import math
 
+from .indi import indi_command_at
 from .jit import kernel
 from .paper_controller import lqr_wrench, paper_command_at
 from .px4_mixer import px4_mix
 
-__all__ = ["PAPER", "PX4", "EXTERNAL", "KINDS", "command_at", "px4_command_at", "external_command"]
+__all__ = ["PAPER", "PX4", "EXTERNAL", "INDI", "KINDS", "command_at", "px4_command_at", "external_command"]
 
 #: Controller kinds (PaperTables.kind).
-PAPER, PX4, EXTERNAL = 0, 1, 2
-KINDS = {"paper": PAPER, "px4": PX4, "external": EXTERNAL}
+PAPER, PX4, EXTERNAL, INDI = 0, 1, 2, 3
+KINDS = {"paper": PAPER, "px4": PX4, "external": EXTERNAL, "indi": INDI}
 
 
 @kernel
@@ -60,9 +64,12 @@ def external_command(omega, wr):
 
 
 @kernel(inline=True)
-def command_at(tab, c, x, sp, cos_psi, sin_psi, wr, om):
+def command_at(tab, c, x, sp, cos_psi, sin_psi, wr, om, st):
     """The controller's unclipped Omega_r of configuration c about the setpoint sp (4,) into wr; True
-    when it will be clipped. om (n,): the produced rotor speeds [rad/s] (the actuator-aware gain's input)."""
+    when it will be clipped. om (n,): the produced rotor speeds [rad/s] (the actuator-aware gain's input);
+    st: the run's controller state (``Runs.ctl[i]``; INDI's filters)."""
+    if tab.kind == INDI:
+        return indi_command_at(tab, c, x, sp, cos_psi, sin_psi, wr, om, st)
     if tab.kind == PX4:
         return px4_command_at(tab, c, x, sp, cos_psi, sin_psi, wr, om)
     if tab.kind == EXTERNAL:

@@ -24,6 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .indi import IndiTables, empty_indi
 from .jit import kernel
 from .px4_mixer import Px4Tables, empty_px4
 from .state import wrap_angle
@@ -61,6 +62,8 @@ class PaperTables(NamedTuple):
     rotor_feedback : bool
         Delta u_c includes -K_Omega (Omega - omega_bar[c]) (the actuator-aware design); False: the
         paper's -K Delta x alone.
+    indi : IndiTables
+        INDI's configurations (:mod:`hexfail_mj.core.indi`; empty unless kind is INDI).
     """
 
     minus_K: np.ndarray
@@ -74,6 +77,7 @@ class PaperTables(NamedTuple):
     minus_K_omega: np.ndarray | None = None
     omega_bar: np.ndarray | None = None
     rotor_feedback: bool = False
+    indi: IndiTables | None = None
 
 
 def paper_tables(controllers) -> PaperTables:
@@ -91,6 +95,7 @@ def paper_tables(controllers) -> PaperTables:
         minus_K_omega=np.zeros((4, len(c0.omega_r_bar))),
         omega_bar=np.ascontiguousarray(np.stack([c.trim.omega for c in controllers]).astype(float)),
         rotor_feedback=False,
+        indi=empty_indi(len(c0.omega_r_bar)),
     )
 
 

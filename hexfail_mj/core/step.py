@@ -34,6 +34,7 @@ import numpy as np
 
 from .controllers import command_at
 from .detector import Detector, detect, new_detector
+from .indi import state_size
 from .jit import kernel
 from .landing import TD_SIZE, setpoint_now
 from .paper_controller import clipped_speeds
@@ -93,6 +94,9 @@ class Runs(NamedTuple):
     run waits for Python to plan a configuration (the loop returns and resumes at
     the same step; see :func:`control_step`); det: the residual detector's state
     (:class:`~hexfail_mj.core.detector.Detector`; it reads ``imu``).
+
+    ctl (N, S): the controller's own state per run (INDI's filters and actuator model,
+    :func:`~hexfail_mj.core.indi.state_size`; zero at the start, unread by the others).
     """
 
     alive: np.ndarray
@@ -133,6 +137,7 @@ class Runs(NamedTuple):
     motor_in: np.ndarray
     plan_req: np.ndarray
     det: Detector
+    ctl: np.ndarray
 
 
 def new_runs(events, omega0, spin, dist_frd, detector=None) -> Runs:
@@ -190,6 +195,7 @@ def new_runs(events, omega0, spin, dist_frd, detector=None) -> Runs:
         motor_in=omega.copy(),
         plan_req=np.zeros(N, dtype=np.int64),
         det=detector if detector is not None else new_detector(N, n),
+        ctl=np.zeros((N, state_size(n))),
     )
 
 
@@ -258,7 +264,8 @@ def control_step(i, k, tab, pl, runs, qpos, qvel, ctrlrange, act):
     if runs.det.on[i] and detect(i, k, runs.det, runs.imu[i], omega_cmd, pl.period):
         runs.plan_req[i] = 1
         return False
-    runs.saturated[i] = command_at(tab, runs.config[i], xc, runs.sp[i], cos_psi, sin_psi, wr, runs.omega[i])
+    runs.saturated[i] = command_at(tab, runs.config[i], xc, runs.sp[i], cos_psi, sin_psi, wr, runs.omega[i],
+                                     runs.ctl[i])  # fmt: skip
     clipped_speeds(wr, tab.omega_r_max, omega_cmd)
     hold, motor_in = runs.hold[i], runs.motor_in[i]
     for j in range(hold.shape[0]):  # a stuck motor ignores its command

@@ -95,7 +95,7 @@ def _controller_label(cfg) -> str:
     if cfg.controller == "paper":
         return "paper (re-trim and allocation, Eq 38/40)"
     if cfg.controller == "indi":
-        return "indi (incremental nonlinear dynamic inversion, Smeur et al. 2016; Python)"
+        return "indi (incremental nonlinear dynamic inversion, Smeur et al. 2016; reduced attitude, Sun et al. 2021)"
     return f"{cfg.controller} (Python)"
 
 

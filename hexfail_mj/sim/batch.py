@@ -278,9 +278,11 @@ def run_batch(
     simple = all(m != "residual" for m, _ in models) and all(
         all(f.kind == "total" and f.t_s == s.at_s for f in s.failure_list) for s in scenarios
     )
-    if not simple and controller != "paper":
-        raise ValueError("partial, stuck and sequential failures and the residual detector re-plan the paper's "
-                         f"controller: not {controller!r}")  # fmt: skip
+    if not simple and controller not in ("paper", "indi"):
+        raise ValueError("partial, stuck and sequential failures and the residual detector re-plan in the loop "
+                         f"(paper, indi): not {controller!r}")  # fmt: skip
+    if lqr != "paper" and controller == "indi":
+        raise ValueError(f"lqr {lqr!r} is the LQR's design; indi has no LQR")
     delays = [round(d / dt) if switches(controller) and m != "none" else n_steps + 1 for m, d in models]
     kill = [int(round(s.at_s / dt)) for s in scenarios]
     if simple:  # total losses at one time (every controller): the failure configurations known in advance
@@ -298,7 +300,7 @@ def run_batch(
     else:  # the loop stops for each plan
         configs = [healthy]
         events = [core_events(s.failure_list, dt, n_steps, m, d) for s, (m, d) in zip(scenarios, models, strict=True)]
-    tab = controller_tables(controller, configs, p, px4_airmode, K_omega)
+    tab = controller_tables(controller, configs, p, px4_airmode, K_omega, 1.0 / dt)
     cond = conditions or Conditions()
     specs = []
     for s, ev, (m, _) in zip(scenarios, events, models, strict=True):

@@ -320,11 +320,11 @@ class FlightConfig:
             )
         if not _finite(self.at_s) or self.at_s < 0:
             raise FlightConfigError("at_s", self.at_s, "must be a finite number >= 0")
-        if not self.simple_failures and self.controller != "paper":
+        if not self.simple_failures and self.controller not in ("paper", "indi"):
             raise FlightConfigError(
                 "controller",
                 self.controller,
-                "partial, stuck and sequential losses, and the residual model, need the paper's re-plan: use 'paper'",
+                "partial, stuck and sequential losses, and the residual model, re-plan in the loop: use 'paper' or 'indi'",
             )
         for f in self.failures:
             if f.t_s > last:
@@ -338,6 +338,8 @@ class FlightConfig:
             raise FlightConfigError("detect_delay_s", self.detect_delay_s, "must be a finite number >= 0")
         if self.lqr not in LQR_DESIGNS:
             raise FlightConfigError("lqr", self.lqr, f"must be one of {', '.join(LQR_DESIGNS)}")
+        if self.lqr != "paper" and self.controller == "indi":
+            raise FlightConfigError("lqr", self.lqr, "is the LQR's design; indi has no LQR (use lqr='paper')")
         if self.lqr != "paper" and not is_builtin(self.controller):
             raise FlightConfigError(
                 "lqr", self.lqr, "is the gain of the built-in controllers (paper, px4, none), not of a Python one"
@@ -607,6 +609,9 @@ def _switch_text(cfg: FlightConfig, failure: Controller) -> str:
         return f"{failure.trim.yaw} trim, {failure.allocation.kind}"
     if cfg.controller == "px4":
         return f"PX4 allocation without motor(s) {','.join(str(i) for i in cfg.failed)}"
+    if cfg.controller == "indi":
+        yaw = "yaw kept" if failure.trim.yaw == "balanced" else "yaw given up"
+        return f"INDI without motor(s) {','.join(str(i) for i in cfg.failed)}, {yaw}"
     return f"{cfg.controller} configured for motor(s) {','.join(str(i) for i in cfg.failed)}"
 
 
@@ -636,7 +641,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     """
     fs = prepare_flight(cfg, K, model)
     t0 = time.perf_counter()
-    if is_builtin(cfg.controller):
+    if is_builtin(cfg.controller):  # compiled: paper, px4, none, indi
         announce_compile(run_span)
         head = (fs.model._address, fs.data._address, fs.split)
         with timers_off():
@@ -647,13 +652,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     else:
         from .external import fly_external
 
-        if cfg.controller == "indi":
-            from ..allocators.indi import make_indi
-
-            make = make_indi(1.0 / (cfg.steps_per_control * cfg.timestep_s))
-        else:
-            make = load_controller(cfg.controller)
-        j, reason, steps = fly_external(fs, make)
+        j, reason, steps = fly_external(fs, load_controller(cfg.controller))
     return finish_flight(fs, j, reason, steps, time.perf_counter() - t0)
 
 
@@ -754,7 +753,7 @@ def prepare_flight(
         np.empty(S, dtype=np.bool_),
     )
     tab = controller_tables("external" if external else cfg.controller, configs, p,
-                            cfg.px4_airmode, K_omega)  # fmt: skip
+                            cfg.px4_airmode, K_omega, 1.0 / (every * dt))  # fmt: skip
     tail = (
         tab, pl, runs, me, rec, data.qpos, data.qvel, data.ctrl, data.qfrc_applied[free_joint_dofs(model)],
         model.actuator_ctrlrange,

@@ -15,6 +15,8 @@ import numpy as np
 
 from ..analysis.controller import Controller, make_controller
 from ..analysis.failures import Failure
+from ..allocators.indi import append_indi_row
+from ..core.controllers import INDI
 from ..core.paper_controller import PaperTables
 from ..core.step import DEGRADE, DETECT, KILL, STUCK
 
@@ -40,8 +42,11 @@ def core_events(failures, dt: float, n_steps: int, detect: str, delay_s: float) 
     return out
 
 
-def append_row(tab: PaperTables, c: Controller) -> PaperTables:
-    """The tables with controller c as a new last row (the gain and setpoint are the tables')."""
+def append_row(tab: PaperTables, c: Controller, p=None) -> PaperTables:
+    """The tables with controller c as a new last row (the gain and setpoint are the tables'); INDI's
+    (``tab.kind`` INDI) with its own row for airframe ``p``."""
+    if tab.kind == INDI:
+        tab = tab._replace(indi=append_indi_row(tab.indi, c, p))
     return tab._replace(
         RaM=np.ascontiguousarray(np.concatenate([tab.RaM, c.RaM[None].astype(float)])),
         omega_r_bar=np.ascontiguousarray(np.concatenate([tab.omega_r_bar, c.omega_r_bar[None].astype(float)])),
@@ -108,7 +113,7 @@ class Planner:
         det.wR_prev[i] = float(det.spin @ (det.wm[i] * (det.eta_hat[i] > 0)))  # no counter-torque step
         failed = sorted(set(np.flatnonzero(eta == 0.0).tolist()) | set(stuck))
         c = self.controller(failed, np.where(np.isin(np.arange(n), failed), 1.0, eta), stuck)
-        tab = append_row(tab, c)
+        tab = append_row(tab, c, self.p)
         runs.config[i] = tab.RaM.shape[0] - 1
         runs.plan_req[i] = 0
         detection = {
