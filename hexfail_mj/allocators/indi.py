@@ -69,12 +69,25 @@ def _row(p, ra, yaw: bool, omega_bar):
     inv[:, rows] = np.linalg.pinv(G[rows])
     noyaw = np.zeros((n, 4))
     noyaw[:, :3] = np.linalg.pinv(G[:3])
+    inv[ra == 0], noyaw[ra == 0] = 0.0, 0.0  # exactly: a rotor left out is commanded zero, not 1e-20
     return G1, G2, inv, noyaw
 
 
 def _of(c):
-    """(effectiveness, yaw kept, trim speeds) of a :class:`~hexfail_mj.analysis.controller.Controller`."""
-    return c.trim.ra, c.trim.yaw == "balanced", c.trim.omega
+    """(effectiveness, yaw kept, trim speeds) of a :class:`~hexfail_mj.analysis.controller.Controller`: the
+    rotors its trim cannot command and those every trim of its kind leaves at zero (``forced_off``, e.g.
+    motor 4 in Case 1: the minimum-norm inversion would ask it a negative thrust) are left out."""
+    ra = np.array(c.trim.ra, dtype=float)
+    ra[list(c.trim.forced_off)] = 0.0
+    return ra, c.trim.yaw == "balanced", c.trim.omega
+
+
+def _lost(c) -> np.ndarray:
+    """1 for each rotor configuration c reports failed (a stuck one too: INDI takes its thrust as gone and
+    measures it back)."""
+    out = np.zeros(c.trim.omega_sq.shape[0])
+    out[list(c.trim.failed)] = 1.0
+    return out
 
 
 def indi_tables(controllers, p, control_rate_hz: float = 1000.0) -> IndiTables:
@@ -88,7 +101,8 @@ def indi_tables(controllers, p, control_rate_hz: float = 1000.0) -> IndiTables:
         G2=np.ascontiguousarray(np.stack([r[1] for r in rows])),
         Ginv=np.ascontiguousarray(np.stack([r[2] for r in rows])),
         Ginv_noyaw=np.ascontiguousarray(np.stack([r[3] for r in rows])),
-        alive=np.ascontiguousarray(np.stack([(c.trim.ra > 0).astype(float) for c in controllers])),
+        alive=np.ascontiguousarray(np.stack([(_of(c)[0] > 0).astype(float) for c in controllers])),
+        lost=np.ascontiguousarray(np.stack([_lost(c) for c in controllers])),
         inertia=np.ascontiguousarray(p.inertia_tensor, dtype=float),
         inertia_inv=np.ascontiguousarray(np.linalg.inv(p.inertia_tensor)),
         spin=np.asarray(p.spin_axis_sign(), dtype=float).copy(),
@@ -112,7 +126,7 @@ def append_indi_row(t: IndiTables, c, p) -> IndiTables:
         return np.ascontiguousarray(np.concatenate([a, r[None]]))
 
     return t._replace(G1=cat(t.G1, G1), G2=cat(t.G2, G2), Ginv=cat(t.Ginv, inv), Ginv_noyaw=cat(t.Ginv_noyaw, noyaw),
-                      alive=cat(t.alive, (c.trim.ra > 0).astype(float)))  # fmt: skip
+                      alive=cat(t.alive, (_of(c)[0] > 0).astype(float)), lost=cat(t.lost, _lost(c)))  # fmt: skip
 
 
 class _Butter2:
@@ -163,10 +177,12 @@ class IndiReference:
         w_f = self.f_rate(w)
         w_dot = (w_f - self.rate_prev) * t.rate - self.f_h(h) + h
         self.rate_prev = w_f
-        alive = t.alive[c]
-        u_f = self.f_act(self.act) * alive
+        alive, off = t.alive[c], 1.0 - t.alive[c]
+        u_full = self.f_act(self.act)
+        u_f = u_full * alive
         s_f = self.f_spin(self.spin) * alive
-        k = t.G2[c] @ (self.act * alive - u_f + s_f)
+        k = t.G2[c] @ ((self.act - u_full + s_f) * alive) - t.G1[0] @ ((self.act - u_full) * off)
+        k[0] = t.G1[c, 0] @ u_f + t.G1[0, 0] @ (self.act * off)
         cf, sf, ct, st = math.cos(x[3]), math.sin(x[3]), math.cos(x[4]), math.sin(x[4])
         cp, sp = math.cos(x[5]), math.sin(x[5])
         R = np.array([[ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
@@ -180,7 +196,7 @@ class IndiReference:
         de_r, de_p = -p + r * e_p, -q - r * e_r
         dpsi = (setpoint[3] - x[5] + math.pi) % (2 * math.pi) - math.pi
         v = np.array([
-            (t.g - a[2]) / max(R[2, 2], 0.3) - t.G1[c, 0] @ u_f,
+            (t.g - a[2]) / max(R[2, 2], 0.3) - k[0],
             ka * e_r + kw * de_r + r * de_p - w_dot[0] + k[1],
             ka * e_p + kw * de_p - r * de_r - w_dot[1] + k[2],
             kpsi * dpsi - kr * r - w_dot[2] + k[3],
@@ -190,5 +206,5 @@ class IndiReference:
             u = u_f + t.Ginv_noyaw[c] @ v
         u = np.clip(u, 0.0, t.u_max) * alive
         self.spin = (u - self.act) * alive
-        self.act = self.act + t.alpha * (u - self.act)
+        self.act = np.where(t.lost[c] > 0, 0.0, self.act + t.alpha * (u - self.act))
         return np.sqrt(u)

@@ -82,7 +82,11 @@ class IndiTables(NamedTuple):
         pseudo-inverses of (G1 + G2) over (thrust, roll, pitch, yaw), and without yaw (its column zero);
         a configuration that gives up yaw has its yaw column zero in both.
     alive : (C, n)
-        the rotors each configuration commands (0 for a reported one).
+        the rotors each configuration commands (0 for a reported one, and for one its trim leaves off).
+    lost : (C, n)
+        1 for a reported rotor: its thrust is gone at once (the actuator model drops to zero), and the
+        inversion expects its filtered share of the measured acceleration, through the healthy
+        effectiveness G1[0], to go with it.
     inertia, inertia_inv : (3, 3)
         I and its inverse [kg m^2].
     spin : (n,)
@@ -103,6 +107,7 @@ class IndiTables(NamedTuple):
     Ginv: np.ndarray
     Ginv_noyaw: np.ndarray
     alive: np.ndarray
+    lost: np.ndarray
     inertia: np.ndarray
     inertia_inv: np.ndarray
     spin: np.ndarray
@@ -121,7 +126,7 @@ def empty_indi(n: int) -> IndiTables:
     """The stand-in of a controller that is not INDI (one zero configuration)."""
     z = np.zeros((1, 4, n))
     zi = np.zeros((1, n, 4))
-    return IndiTables(z, z.copy(), zi, zi.copy(), np.zeros((1, n)), np.eye(3), np.eye(3), np.zeros(n), 0.0, 1.0,
+    return IndiTables(z, z.copy(), zi, zi.copy(), np.zeros((1, n)), np.zeros((1, n)), np.eye(3), np.eye(3), np.zeros(n), 0.0, 1.0,
                       1000.0, 0.0, 9.81, np.zeros(3), np.zeros(3), np.zeros(n), np.zeros(6))  # fmt: skip
 
 
@@ -201,17 +206,25 @@ def indi_command_at(tab, c, x, sp, cos_psi, sin_psi, wr, om, st):
     wd1 = _accel(t, st, 1, q, Ii[1, 0] * m0 + Ii[1, 1] * m1 + Ii[1, 2] * m2)
     wd2 = _accel(t, st, 2, r, Ii[2, 0] * m0 + Ii[2, 1] * m1 + Ii[2, 2] * m2)
     # 2. the actuator model and its spin-up state, filtered
-    G1, G2, alive = t.G1[c], t.G2[c], t.alive[c]
+    G1, G2, alive, H = t.G1[c], t.G2[c], t.alive[c], t.G1[0]
     thrust_f = k1 = k2 = k3 = 0.0
     for i in range(n):
-        uf = _butter(bf, af, st, F + 2 * i, st[A + i]) * alive[i]
+        uf = _butter(bf, af, st, F + 2 * i, st[A + i])
         sf = _butter(bf, af, st, FS + 2 * i, st[S + i]) * alive[i]
-        st[UF + i] = uf
-        k = st[A + i] * alive[i] - uf + sf
-        thrust_f += G1[0, i] * uf
-        k1 += G2[1, i] * k
-        k2 += G2[2, i] * k
-        k3 += G2[3, i] * k
+        if alive[i] > 0.0:
+            st[UF + i] = uf
+            k = st[A + i] - uf + sf
+            thrust_f += G1[0, i] * uf
+            k1 += G2[1, i] * k
+            k2 += G2[2, i] * k
+            k3 += G2[3, i] * k
+        else:  # not commanded: its change since the filtered state, through the healthy effectiveness
+            st[UF + i] = 0.0
+            d = st[A + i] - uf
+            thrust_f += H[0, i] * st[A + i]
+            k1 -= H[1, i] * d
+            k2 -= H[2, i] * d
+            k3 -= H[3, i] * d
     # 3. the outer loop: position PD, reduced attitude in the spinning body frame, heading
     ka, kw, kpsi, kr, kp, kd = t.gains[0], t.gains[1], t.gains[2], t.gains[3], t.gains[4], t.gains[5]
     cf, sf_, ct, st_ = math.cos(x[3]), math.sin(x[3]), math.cos(x[4]), math.sin(x[4])
@@ -242,6 +255,6 @@ def indi_command_at(tab, c, x, sp, cos_psi, sin_psi, wr, om, st):
         u = wr[i]
         u = (0.0 if u < 0.0 else (t.u_max if u > t.u_max else u)) * alive[i]
         st[S + i] = (u - st[A + i]) * alive[i]
-        st[A + i] += t.alpha * (u - st[A + i])
+        st[A + i] = 0.0 if t.lost[c, i] > 0.0 else st[A + i] + t.alpha * (u - st[A + i])
         wr[i] = math.sqrt(math.sqrt(u))
     return saturated

@@ -324,7 +324,7 @@ class FlightConfig:
             raise FlightConfigError(
                 "controller",
                 self.controller,
-                "partial, stuck and sequential losses, and the residual model, re-plan in the loop: use 'paper' or 'indi'",
+                "partial, stuck and sequential losses, and the residual model, re-plan in the loop: use paper or indi",
             )
         for f in self.failures:
             if f.t_s > last:

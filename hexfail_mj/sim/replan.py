@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..allocators.indi import append_indi_row
 from ..analysis.controller import Controller, make_controller
 from ..analysis.failures import Failure
-from ..allocators.indi import append_indi_row
 from ..core.controllers import INDI
 from ..core.paper_controller import PaperTables
 from ..core.step import DEGRADE, DETECT, KILL, STUCK
