@@ -126,8 +126,9 @@ def empty_indi(n: int) -> IndiTables:
     """The stand-in of a controller that is not INDI (one zero configuration)."""
     z = np.zeros((1, 4, n))
     zi = np.zeros((1, n, 4))
-    return IndiTables(z, z.copy(), zi, zi.copy(), np.zeros((1, n)), np.zeros((1, n)), np.eye(3), np.eye(3), np.zeros(n), 0.0, 1.0,
-                      1000.0, 0.0, 9.81, np.zeros(3), np.zeros(3), np.zeros(n), np.zeros(6))  # fmt: skip
+    return IndiTables(z, z.copy(), zi, zi.copy(), np.zeros((1, n)), np.zeros((1, n)), np.eye(3), np.eye(3),
+                      np.zeros(n), 0.0, 1.0, 1000.0, 0.0, 9.81, np.zeros(3), np.zeros(3), np.zeros(n),
+                      np.zeros(6))  # fmt: skip
 
 
 @kernel(inline=True)
