@@ -126,7 +126,9 @@ def build_parser() -> ArgumentParser:
     ap.add_argument(
         "--rotor-inertia", type=float, default=None, help="rotor inertia J_r [kg m^2] (default 0; needs --motor-tau)"
     )
-    ap.add_argument("--controller", default="paper", help="paper (default), px4 or none: the same draws for each")
+    ap.add_argument("--controller", default="paper",
+                    help="paper (default), paper-actuator (= --lqr actuator), px4, none or indi: the same draws "
+                    "for each")  # fmt: skip
     ap.add_argument("--px4-airmode", type=int, default=None,
                     help="PX4's MC_AIRMODE for --controller px4: 0, 1 or 2 (default 0)")  # fmt: skip
     add_environment_options(ap)
@@ -155,6 +157,12 @@ def _parse(argv) -> tuple[CampaignConfig, Path, bool, dict]:
 
     airframe = airframe_option(args)
     lqr = lqr_option(args)
+    from .controllers import ALIASES
+
+    if args.controller == "indi" and lqr != "paper":
+        raise UsageError(f"--lqr {lqr}: the LQR's design; --controller indi has no LQR")
+    if args.controller in ALIASES:
+        args.controller, lqr = ALIASES[args.controller]
     for f in args.fail:
         try:
             all_sets = f.strip().lower() == "all"

@@ -54,10 +54,12 @@ def failure_options(args, sets, kill_end_s: float):
                 f"(--kill-window end + {max(longest - 1, 1)} x B) within the {args.duration:g} s flight"
             )
     general = any(isinstance(s, str) for s in sets) or args.kind != "total" or eta_range or window
-    if args.controller != "paper" and (general or any(d.startswith("residual") for d in detect)):
+    if args.controller not in ("paper", "paper-actuator", "indi") and (
+        general or any(d.startswith("residual") for d in detect)
+    ):
         raise UsageError(
-            f"--controller {args.controller}: partial, stuck and sequential losses and --detect residual need the "
-            "paper's re-plan: use --controller paper"
+            f"--controller {args.controller}: partial, stuck and sequential losses and --detect residual re-plan "
+            "in the loop: use --controller paper or indi"
         )
     return detect, eta_range, window
 

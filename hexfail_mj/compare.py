@@ -5,8 +5,10 @@ Example::
     python -m hexfail_mj.compare --fail 1,3,5 --controllers paper,px4,none
     python -m hexfail_mj.compare --fail 1 --no-video --json
 
-Flies each controller (:mod:`hexfail_mj.controllers`: ``paper``, ``px4``,
-``none`` or ``module:function``) on the same scenario (failure set, kill
+Flies each controller (:mod:`hexfail_mj.controllers`: ``paper``,
+``paper-actuator`` (the paper's management with ``--lqr actuator``'s gain),
+``px4``, ``none``, ``indi`` or ``module:function``; ``--lqr`` applies to the
+LQR controllers, paper, px4 and none) on the same scenario (failure set, kill
 time, detection delay, start offset), prints one table (verdict and fly's
 metrics per controller), writes an overlay plot (position error, tilt, yaw
 rate, rotor speeds; one colour per controller) to ``--out``, and, unless
@@ -45,7 +47,9 @@ def build_parser() -> ArgumentParser:
     """The command line of ``compare`` (also the source of the documentation's CLI reference)."""
     ap = ArgumentParser(prog=PROG, description="Fly several controllers on the same motor failure.")
     ap.add_argument("--fail", default="", help="motors to kill, e.g. 1,3,5 (numbered 1..n; default none)")
-    ap.add_argument("--controllers", default="paper,px4,none", help="comma-separated (default paper,px4,none)")
+    ap.add_argument("--controllers", default="paper,px4,none",
+                    help="comma-separated: paper, paper-actuator (--lqr actuator's gain), px4, none, indi or "
+                    "module:function (default paper,px4,none)")  # fmt: skip
     ap.add_argument("--at", type=float, default=2.0, help="kill time [s] (default 2)")
     ap.add_argument("--duration", type=float, default=10.0, help="flight length [s] (default 10)")
     ap.add_argument("--detect-delay", type=float, default=0.0, help="kill to controller switch [s] (default 0)")
@@ -77,21 +81,22 @@ def _parse(argv):
     if not (16 <= args.width <= 4096 and 16 <= args.height <= 4096):
         raise UsageError("--width and --height must be between 16 and 4096 pixels")
     from .analysis.profiles import profile
-    from .controllers import ControllerError, load_controller
+    from .controllers import ControllerError, load_controller, resolve
     from .fly import _airmode, _as_flag
     from .sim.flight import FlightConfig, FlightConfigError
 
     configs = []
     for name in names:
+        controller, lqr_of = resolve(name, lqr)
         cfg = FlightConfig(
             failed=failed,
             at_s=args.at,
             duration_s=args.duration,
             detect_delay_s=args.detect_delay,
-            controller=name,
+            controller=controller,
             px4_airmode=_airmode(args.px4_airmode, names),
             airframe=profile(args.profile, airframe),
-            lqr=lqr,
+            lqr=lqr_of,
         )
         try:
             cfg.validate()

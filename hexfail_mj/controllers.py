@@ -95,12 +95,25 @@ __all__ = [
     "load_controller",
     "is_builtin",
     "ControllerError",
+    "ALIASES",
+    "resolve",
 ]
 
 #: The built-in controllers, by name.
 BUILTIN = ("paper", "px4", "none", "indi")
 #: Built-in controllers written in Python, flown as a user's are (none today: INDI is compiled).
 PYTHON_BUILTIN: tuple[str, ...] = ()
+#: Names that are a built-in controller with the other LQR design (``compare``, ``campaign``, the Gym env):
+#: ``paper-actuator`` is the paper's management with the actuator-aware gain (``lqr="actuator"``).
+ALIASES = {"paper-actuator": ("paper", "actuator")}
+
+
+def resolve(name: str, lqr: str = "paper") -> tuple[str, str]:
+    """(controller, lqr design) of a controller name: an alias's own; ``indi``'s ``"paper"`` whatever
+    ``lqr`` says (INDI has no LQR); otherwise ``lqr``."""
+    if name in ALIASES:
+        return ALIASES[name]
+    return name, ("paper" if name == "indi" else lqr)
 
 
 class ControllerError(ValueError):

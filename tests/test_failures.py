@@ -391,7 +391,7 @@ def test_other_controllers_fly_only_simultaneous_total_losses(tmp_path, capsys):
     from hexfail_mj import campaign
 
     assert main(["--controller", "px4", "--fail", "2:0.6", "--no-video"]) == 2
-    assert "--controller px4: partial, stuck and sequential losses, and the residual model, need the paper's" in (
+    assert "--controller px4: partial, stuck and sequential losses, and the residual model, re-plan in the loop" in (
         capsys.readouterr().err
     )
     assert campaign.main(["--fail", "1", "--controller", "px4", "--detect", "residual", "--out", str(tmp_path)]) == 2
