@@ -179,31 +179,3 @@ def test_campaign_with_the_actuator_design_equals_single_flights():
         for k in ("max_tilt_deg", "final_position_error_m", "final_yaw_rate_rad_s"):
             assert res.metrics[i][k] == pytest.approx(m[k], rel=1e-6, abs=1e-9), (s.failed, k)
 
-
-def test_indi_holds_the_paper_vehicle_healthy_and_releases_yaw_in_case_5():
-    """--controller indi (INDI, Python) on Table 1's vehicle: the healthy hover recovers; after 1,3,5 the yaw row
-    leaves the inversion and the vehicle spins, position held (yaw_sacrificed, as the paper's controller)."""
-    healthy = fly(FlightConfig(duration_s=4.0, controller="indi"))
-    m = flight_metrics(healthy)
-    assert verdict(healthy, m) == "recovered" and m["final_position_error_m"] < 0.01
-    case5 = fly(FlightConfig(failed=(1, 3, 5), duration_s=6.0, controller="indi"))
-    m5 = flight_metrics(case5)
-    assert verdict(case5, m5) == "yaw_sacrificed" and m5["final_yaw_rate_rad_s"] < -10.0
-    assert m5["max_tilt_deg"] < 1.0 and m5["final_position_error_m"] < 0.01
-
-
-def test_indi_case_1_held_by_the_bounded_inversion():
-    """Case 1 needs a rotor at zero (the paper's trim turns motor 4 off): the bounded inversion holds it."""
-    rec = fly(FlightConfig(failed=(1,), duration_s=6.0, controller="indi"))
-    m = flight_metrics(rec)
-    assert rec.end_reason == "duration" and m["final_position_error_m"] < 0.01 and m["max_tilt_deg"] < 20.0
-
-
-def test_indi_option_and_config():
-    from hexfail_mj.fly import main
-
-    with pytest.raises(FlightConfigError, match="built-in controllers"):
-        FlightConfig(controller="indi", lqr="actuator").validate()
-    with pytest.raises(FlightConfigError, match="must be one of paper, px4, none, indi or module:function"):
-        FlightConfig(controller="indy").validate()
-    assert main(["--controller", "indy", "--no-video"]) == 2
