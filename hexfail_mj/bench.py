@@ -1,10 +1,13 @@
 """``python -m hexfail_mj.bench``: speed figures (printed, ``--json`` too), checked against nothing.
 
-1. Closed-loop step cost: a 10 s flight at 1 kHz with the paper's controller
-   (``fly``'s compiled loop, ``FlightRecord.loop_wall_s``), next to MuJoCo's own
-   C loop ``mj_step(model, data, nstep=N)`` on the same model (the speed limit)
-   and a Python ``mj_step`` loop; repeats interleaved, ratios per repeat. The
-   flight's set-up (re-trim, allocation, model load, record) is reported apart.
+1. Closed-loop step cost (:mod:`hexfail_mj.bench_loop`): a 10 s flight at 1 kHz
+   with the paper's controller (``fly``'s compiled loop,
+   ``FlightRecord.loop_wall_s``), next to MuJoCo's own C loop
+   ``mj_step(model, data, nstep=N)`` on the same model (the speed limit) and a
+   Python ``mj_step`` loop; repeats interleaved, ratios per repeat. The
+   flight's set-up (re-trim, allocation, model load, record) is reported
+   apart. Each compiled controller's loop (paper, paper-actuator, px4, none,
+   indi; realistic rotors for paper-actuator and indi) against the same C loop.
 2. Start-up: a whole ``fly --duration 1`` process with numba's cache warm
    and with an empty one, and the compile time of each entry point (the
    flight loop, a re-planning flight, a campaign).
@@ -33,93 +36,12 @@ import sys
 import tempfile
 import time
 
+from .bench_loop import closed_loop, controller_loops, vehicle
 from .cli import ArgumentParser, UsageError, run
 
 __all__ = ["main", "build_parser"]
 
 PROG = "python -m hexfail_mj.bench"
-
-
-def _bare_step_us(model, n: int) -> float:
-    """A Python loop of mj_step calls, per step [us]."""
-    import mujoco
-
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("hover").id)
-    step = mujoco.mj_step
-    t = time.perf_counter()
-    for _ in range(n):
-        step(model, data)
-    return (time.perf_counter() - t) / n * 1e6
-
-
-def _c_step_us(model, n: int) -> float:
-    """MuJoCo's own C loop, mj_step(model, data, nstep=n), per step [us]: the speed limit."""
-    import mujoco
-
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("hover").id)
-    t = time.perf_counter()
-    mujoco.mj_step(model, data, nstep=n)
-    return (time.perf_counter() - t) / n * 1e6
-
-
-def _vehicle(name: str):
-    """A shipped airframe under the paper profile (the CLIs' default)."""
-    from .analysis.airframe_file import load_airframe
-    from .analysis.profiles import profile
-
-    return profile("paper", load_airframe(name))
-
-
-def closed_loop(repeats: int, airframe: str = "paper", failed=(1, 3, 5)) -> dict:
-    """Step cost of flight.fly (``failed`` on ``airframe``, 10 s at 1 kHz) against MuJoCo's C loop on the same
-    model (Table 1's 1,3,5 by default; the octocopter's 1,2 beside it).
-
-    ``closed_loop_step_us`` is fly()'s stepping loop alone
-    (``FlightRecord.loop_wall_s``: the compiled loop, controller and plant
-    terms included); ``flight_setup_ms`` is the rest of fly() (re-trim LP and
-    tie-break, allocation, model load, the record); ``c_step_us`` is
-    ``mj_step(model, data, nstep=N)`` on the same model, ``bare_step_us`` a
-    Python loop of ``mj_step``, both with MuJoCo's profiling timers off as in
-    fly()'s loop (:func:`~hexfail_mj.core.libmujoco.timers_off`);
-    ``c_step_timers_us`` is the C loop with the timers the Python bindings
-    install. Repeats are interleaved and every ratio is taken within a repeat.
-    """
-    from .analysis.lqr import design_lqr
-    from .core.libmujoco import timers_off
-    from .sim.flight import FlightConfig, fly
-    from .sim.model import load_model
-
-    cfg = FlightConfig(failed=failed, airframe=_vehicle(airframe))
-    K = design_lqr(p=cfg.airframe).K
-    steps = int(round(cfg.duration_s / cfg.timestep_s))
-    fly(cfg, K=K)  # warm: imports, compiled code loaded
-    rows = []
-    for _ in range(repeats):
-        model = load_model(cfg.airframe)
-        with_timers = _c_step_us(model, steps)
-        with timers_off():
-            c = _c_step_us(model, steps)
-            bare = _bare_step_us(model, steps)
-        t = time.perf_counter()
-        rec = fly(cfg, K=K)
-        total = time.perf_counter() - t
-        loop = rec.loop_wall_s / steps * 1e6
-        rows.append((c, bare, with_timers, loop, total, loop / c, loop / bare))
-    med = [statistics.median(col) for col in zip(*rows, strict=True)]
-    c, bare, with_timers, loop, total, vs_c, vs_bare = med
-    return {
-        "c_step_us": c,
-        "c_step_timers_us": with_timers,
-        "bare_step_us": bare,
-        "closed_loop_step_us": loop,
-        "closed_loop_vs_c": vs_c,
-        "closed_loop_ratio": vs_bare,
-        "real_time_factor": 1e6 / loop / 1000.0,
-        "flight_setup_ms": 1e3 * (total - loop * steps / 1e6),
-        "flight_us_per_step": total / steps * 1e6,
-    }
 
 
 def compile_and_startup() -> dict:
@@ -182,7 +104,7 @@ def _flying_state(duration_s: float, airframe: str = "paper", failed=(1, 3, 5)):
     from .core.loops import fly_loop
     from .sim.flight import FlightConfig, prepare_flight
 
-    fs = prepare_flight(FlightConfig(failed=failed, duration_s=duration_s, at_s=0.5, airframe=_vehicle(airframe)))
+    fs = prepare_flight(FlightConfig(failed=failed, duration_s=duration_s, at_s=0.5, airframe=vehicle(airframe)))
     fly_loop(fs.model._address, fs.data._address, fs.split, fs.n_steps, *fs.tail)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     state = np.empty(mujoco.mj_stateSize(fs.model, spec))
@@ -222,7 +144,7 @@ def campaign(sizes, repeats: int, duration_s: float = 2.0, airframe: str = "pape
     from .sim.model import load_model
 
     out = []
-    af = _vehicle(airframe)
+    af = vehicle(airframe)
     flying_model, flying = _flying_state(duration_s, airframe, failed)
     for n in sizes:
         cfg = CampaignConfig(sets=(tuple(failed),), runs=n, seed=0, duration_s=duration_s, kill_window_s=(0.5, 1.0),
@@ -279,7 +201,7 @@ def analysis(repeats: int, airframe: str = "paper") -> float:
     """Wall time of classifying every one of the airframe's 2^n - 1 failure sets, in process [s]."""
     from .analysis.classification import analyze_all
 
-    af = _vehicle(airframe)
+    af = vehicle(airframe)
     analyze_all(af)  # imports and caches warm
     times = []
     for _ in range(repeats):
@@ -342,6 +264,7 @@ def _main(argv) -> int:
     reps = 1 if args.quick else args.repeats
     res = closed_loop(reps)
     res["closed_loop_octo"] = closed_loop(reps, "octo-x", (1, 2))
+    res["closed_loop_controllers"] = controller_loops(reps)
     res.update(compile_and_startup())
     res["campaign"] = campaign((32, 64) if args.quick else (256, 1024), max(1, reps // 2 + 1))
     res["campaign_octo"] = campaign((32,) if args.quick else (256,), max(1, reps // 2 + 1), 2.0, "octo-x", (1, 2))
@@ -365,6 +288,9 @@ def _main(argv) -> int:
         f"octocopter  : {o['closed_loop_step_us']:.2f} us/step vs its C loop {o['c_step_us']:.2f} us "
         f"-> {o['closed_loop_vs_c']:.2f}x (target <= 1.3x), octo-x losing motors 1,2"
     )
+    print("per controller: " + ", ".join(f"{k} {v['closed_loop_vs_c']:.2f}x ({v['closed_loop_step_us']:.2f} us)"
+                                         for k, v in res["closed_loop_controllers"].items())
+          + " of the C loop (target <= 1.3x each)")  # fmt: skip
     print(
         f"              a Python mj_step loop: {res['bare_step_us']:.2f} us/step; "
         f"+ {res['flight_setup_ms']:.1f} ms set-up per flight (re-trim, allocation, model, record)"

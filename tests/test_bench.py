@@ -15,6 +15,9 @@ def test_bench_quick_json_shape(capsys):
     assert [c["n_sims"] for c in out["campaign"]] == [32, 64]
     assert [(c["airframe"], c["n_sims"]) for c in out["campaign_octo"]] == [("octo-x", 32)]  # n rotors as data
     assert {"closed_loop_step_us", "c_step_us", "closed_loop_vs_c"} <= set(out["closed_loop_octo"])
+    controllers = out["closed_loop_controllers"]  # each compiled controller's loop against the C loop
+    assert set(controllers) == {"paper", "paper-actuator", "px4", "none", "indi", "indi-realistic"}
+    assert all(c["closed_loop_vs_c"] > 0 for c in controllers.values())
     assert {
         "n_sims",
         "sim_s_per_wall_s",
