@@ -41,6 +41,13 @@ de Visser, IEEE T-RO 37(1), 2021. Per control step, in the thrust variable
    :math:`[0, \Omega_{max}^2]` the yaw row is dropped (yaw gives way first, as
    Paparazzi's WLS weights it) and the rest clipped.
 
+At detection (the oracle's or the residual detector's: a new row of the
+tables) the reported rotors leave :math:`G_1, G_2`, their actuator model drops
+to zero and their filtered share of the measured acceleration is expected to
+go (through the healthy :math:`G_1`); the rotors the paper's trim leaves off
+(Case 1's motor 4) are left out of the inversion too, and where the paper's
+analysis releases yaw (Eq 29) the yaw row goes (Sun et al.).
+
 A run's filters and actuator model live in its row of ``Runs.ctl``
 (:data:`state_size` words, sized by the airframe's n).
 """
