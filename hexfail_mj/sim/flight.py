@@ -155,7 +155,8 @@ class FlightConfig:
         centre of mass off the rotor plane's centre (1e-3 N m is 0.04 mm).
         Not in the paper; 0 by default, drawn per run by campaigns.
     controller : str
-        ``"paper"`` (default), ``"px4"``, ``"none"`` or ``"module:function"``,
+        ``"paper"`` (default), ``"px4"``, ``"none"``, ``"indi"`` (compiled INDI; ``lqr`` must stay
+        ``"paper"``: it has no LQR) or ``"module:function"``,
         a Python controller of your own (:mod:`hexfail_mj.controllers`).
     px4_airmode : int
         PX4's MC_AIRMODE (0, 1, 2) for ``controller="px4"``.
