@@ -91,7 +91,8 @@ def closed_loop(repeats: int, airframe: str = "paper", failed=(1, 3, 5), control
         t = time.perf_counter()
         rec = fly(cfg, K=K)
         total = time.perf_counter() - t
-        loop = rec.loop_wall_s / steps * 1e6
+        flown = int(round(rec.t_s[-1] / cfg.timestep_s)) if rec.end_reason != "duration" else steps
+        loop = rec.loop_wall_s / flown * 1e6  # per step flown (a lost flight ends early)
         rows.append((c, bare, with_timers, loop, total, loop / c, loop / bare))
     med = [statistics.median(col) for col in zip(*rows, strict=True)]
     c, bare, with_timers, loop, total, vs_c, vs_bare = med
