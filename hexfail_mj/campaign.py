@@ -135,8 +135,9 @@ def build_parser() -> ArgumentParser:
         "--rotor-inertia", type=float, default=None, help="rotor inertia J_r [kg m^2] (default 0; needs --motor-tau)"
     )
     ap.add_argument("--controller", default="paper",
-                    help="paper (default), px4, none, indi, or your own, module:function or file.py:function (per "
-                    "run, or batched: hexfail_mj.controllers): the same draws for each")  # fmt: skip
+                    help="paper (default), paper-actuator (= --lqr actuator), px4, none, indi, or your own, "
+                    "module:function or file.py:function (per run, or batched: hexfail_mj.controllers): the same "
+                    "draws for each")  # fmt: skip
     ap.add_argument("--px4-airmode", type=int, default=None,
                     help="PX4's MC_AIRMODE for --controller px4: 0, 1 or 2 (default 0)")  # fmt: skip
     add_environment_options(ap)
@@ -165,6 +166,12 @@ def _parse(argv) -> tuple[CampaignConfig, Path, bool, dict]:
 
     airframe = airframe_option(args)
     lqr = lqr_option(args)
+    from .controllers import ALIASES
+
+    if args.controller == "indi" and lqr != "paper":
+        raise UsageError(f"--lqr {lqr}: the LQR's design; --controller indi has no LQR")
+    if args.controller in ALIASES:
+        args.controller, lqr = ALIASES[args.controller]
     for f in args.fail:
         try:
             all_sets = f.strip().lower() == "all"

@@ -53,12 +53,6 @@ def failure_options(args, sets, kill_end_s: float):
                 f"--second-failure-window {args.second_failure_window}: must be 0 <= A <= B, every failure "
                 f"(--kill-window end + {max(longest - 1, 1)} x B) within the {args.duration:g} s flight"
             )
-    general = any(isinstance(s, str) for s in sets) or args.kind != "total" or eta_range or window
-    if args.controller == "px4" and (general or any(d.startswith("residual") for d in detect)):
-        raise UsageError(
-            f"--controller {args.controller}: partial, stuck and sequential losses and --detect residual need a "
-            "re-plan that PX4's allocation has not: use --controller paper, none or a Python controller"
-        )
     return detect, eta_range, window
 
 

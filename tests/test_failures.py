@@ -414,13 +414,14 @@ def test_detect_delay_is_the_oracles_delay(capsys):
     assert [(d["t_s"], d["delay_s"]) for d in outs[0]["detections"]] == [(2.05, 0.05)]
 
 
-def test_px4_replans_at_each_detection_and_the_campaign_refuses_it(tmp_path, capsys):
-    """fly's PX4 allocation re-plans at each detection without the motors believed lost (CA_FAILURE_MODE = 1
+def test_px4_replans_at_each_detection_in_fly_and_in_campaigns():
+    """PX4's allocation re-plans at each detection without the motors believed lost (CA_FAILURE_MODE = 1
     generalised): a sequential loss flies the simultaneous one's flight until the second failure, then the
     allocation without both; a partial loss, which PX4's allocation has no model of, keeps the healthy
-    allocation (the flight never told of it). The campaign (no PX4 re-plan in its batch) still refuses them;
-    a total loss under PX4 reports the oracle's detection as the paper's does."""
-    from hexfail_mj import campaign
+    allocation (the flight never told of it). A campaign re-plans PX4 the same way (before, it refused
+    partial, stuck and sequential losses and the residual detector for px4): run for run it is ``fly``'s
+    flight. A total loss under PX4 reports the oracle's detection as the paper's does."""
+    from hexfail_mj.sim.campaign import CampaignConfig, draw_scenarios, fly_shard
 
     seq = fly(FlightConfig(controller="px4", failures="1@0.3,3@0.5", duration_s=0.8))
     one = fly(FlightConfig(controller="px4", failed=(1,), at_s=0.3, duration_s=0.8))
@@ -435,8 +436,19 @@ def test_px4_replans_at_each_detection_and_the_campaign_refuses_it(tmp_path, cap
     untold = fly(FlightConfig(controller="px4", failures="2:0.6", at_s=0.3, duration_s=0.8, detect="none"))
     assert partial.detections[0]["kinds"] == ["partial"] and untold.detections == ()
     np.testing.assert_array_equal(partial.x, untold.x)
-    assert campaign.main(["--fail", "1", "--controller", "px4", "--detect", "residual", "--out", str(tmp_path)]) == 2
-    assert "--controller px4: partial, stuck and sequential losses and --detect residual" in capsys.readouterr().err
+    cfg = CampaignConfig(sets=("1,3@0.3", "4:stuck"), runs=1, seed=4, duration_s=1.5, controller="px4",
+                         detect=("oracle", "residual"), kill_window_s=(0.4, 0.6))  # fmt: skip
+    scen = draw_scenarios(cfg)
+    res = fly_shard(cfg, scen, threads=2)
+    for i, s in enumerate(scen):
+        rec = fly(FlightConfig(failed=s.failed, at_s=s.at_s, duration_s=cfg.duration_s, x0=s.x0, controller="px4",
+                               disturbance_torque_nm=s.torque_nm, failures=s.failures, detect=s.detect or "oracle",
+                               seed=s.seed))  # fmt: skip
+        assert res.reasons[i] == rec.end_reason and res.detections[i] == list(rec.detections)
+        np.testing.assert_array_equal(res.acc[i], rec.acc)
+    # the oracle re-plans every run, the residual detector the sequential loss (a motor stuck near its hover
+    # speed leaves no residual to find within the flight)
+    assert [bool(d) for d in res.detections] == [True, True, True, False]
     rec = fly(FlightConfig(failed=(1,), duration_s=3.0, controller="px4", detect_delay_s=0.02))
     assert [(d["t_s"], d["motors"], d["delay_s"]) for d in rec.detections] == [(2.02, [1], 0.02)]
 

@@ -317,9 +317,8 @@ def run_batch(
         and all(m != "residual" for m, _ in models)
         and all(all(f.kind == "total" and f.t_s == s.at_s for f in s.failure_list) for s in scenarios)
     )  # a Python controller stops for each detection, to be told of it (as in fly)
-    if not simple and controller == "px4":
-        raise ValueError("partial, stuck and sequential failures and the residual detector need a re-plan that "
-                         f"PX4's allocation has not: not {controller!r}")  # fmt: skip
+    if lqr != "paper" and controller == "indi":
+        raise ValueError(f"lqr {lqr!r} is the LQR's design; indi has no LQR")
     delays = [round(d / dt) if switches(controller) and m != "none" else n_steps + 1 for m, d in models]
     kill = [int(round(s.at_s / dt)) for s in scenarios]
     if simple:  # total losses at one time (every controller): the failure configurations known in advance
@@ -337,7 +336,7 @@ def run_batch(
     else:  # the loop stops for each plan
         configs = [healthy]
         events = [core_events(s.failure_list, dt, n_steps, m, d) for s, (m, d) in zip(scenarios, models, strict=True)]
-    tab = controller_tables("external" if python else controller, configs, p, px4_airmode, K_omega)
+    tab = controller_tables("external" if python else controller, configs, p, px4_airmode, K_omega, 1.0 / dt)
     cond = conditions or Conditions()
     specs = []
     for s, ev, (m, _) in zip(scenarios, events, models, strict=True):

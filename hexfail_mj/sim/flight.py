@@ -50,7 +50,6 @@ from ..controllers import (
     controller_tables,
     is_builtin,
     load_controller,
-    px4_tables,
     switches,
 )
 from ..core.jit import announce_compile
@@ -164,7 +163,8 @@ class FlightConfig:
         centre of mass off the rotor plane's centre (1e-3 N m is 0.04 mm).
         Not in the paper; 0 by default, drawn per run by campaigns.
     controller : str
-        ``"paper"`` (default), ``"px4"``, ``"none"`` or ``"module:function"``,
+        ``"paper"`` (default), ``"px4"``, ``"none"``, ``"indi"`` (compiled INDI; ``lqr`` must stay
+        ``"paper"``: it has no LQR) or ``"module:function"``,
         a Python controller of your own (:mod:`hexfail_mj.controllers`: it reads the estimate under
         ``noise``, and is told what ``detect`` reports, for every failure kind).
     px4_airmode : int
@@ -343,6 +343,8 @@ class FlightConfig:
             raise FlightConfigError("detect_delay_s", self.detect_delay_s, "must be a finite number >= 0")
         if self.lqr not in LQR_DESIGNS:
             raise FlightConfigError("lqr", self.lqr, f"must be one of {', '.join(LQR_DESIGNS)}")
+        if self.lqr != "paper" and self.controller == "indi":
+            raise FlightConfigError("lqr", self.lqr, "is the LQR's design; indi has no LQR (use lqr='paper')")
         if self.lqr != "paper" and not is_builtin(self.controller):
             raise FlightConfigError(
                 "lqr", self.lqr, "is the gain of the built-in controllers (paper, px4, none), not of a Python one"
@@ -623,6 +625,9 @@ def _switch_text(cfg: FlightConfig, failure: Controller) -> str:
         return f"{failure.trim.yaw} trim, {failure.allocation.kind}"
     if cfg.controller == "px4":
         return f"PX4 allocation without motor(s) {','.join(str(i) for i in cfg.failed)}"
+    if cfg.controller == "indi":
+        yaw = "yaw kept" if failure.trim.yaw == "balanced" else "yaw given up"
+        return f"INDI without motor(s) {','.join(str(i) for i in cfg.failed)}, {yaw}"
     return f"{cfg.controller} configured for motor(s) {','.join(str(i) for i in cfg.failed)}"
 
 
@@ -652,7 +657,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     """
     fs = prepare_flight(cfg, K, model)
     t0 = time.perf_counter()
-    if is_builtin(cfg.controller):
+    if is_builtin(cfg.controller):  # compiled: paper, px4, none, indi
         announce_compile(run_span)
         head = (fs.model._address, fs.data._address, fs.split)
         with timers_off():
@@ -663,16 +668,11 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     else:
         from .external import fly_external
 
-        if cfg.controller == "indi":
-            from ..allocators.indi import make_indi
+        make = load_controller(cfg.controller)
+        if getattr(make, "batched", False):  # the batched form, as one run (sim/user_batch.py)
+            from .user_batch import BatchedController
 
-            make = make_indi(1.0 / (cfg.steps_per_control * cfg.timestep_s))
-        else:
-            make = load_controller(cfg.controller)
-            if getattr(make, "batched", False):  # the batched form, as one run (sim/user_batch.py)
-                from .user_batch import BatchedController
-
-                make = BatchedController(make, cfg.controller, cfg.airframe)
+            make = BatchedController(make, cfg.controller, cfg.airframe)
         j, reason, steps, user = fly_external(fs, make)
         fs.clipped_commands, fs.controller_imu = user.clipped, user.imu
     return finish_flight(fs, j, reason, steps, time.perf_counter() - t0)
@@ -712,9 +712,6 @@ class FlightSetup:
         """Plan run 0 at step k (the loop returned NEEDS_PLAN there): a new row of the tables in ``tail``."""
         cfg, runs = self.cfg, self.tail[2]
         tab, c, found = self.planner.plan(0, k, runs, self.tail[0], self.failures, cfg.detect, cfg.detect_delay_s)
-        if cfg.controller == "px4":  # PX4's allocation without the motors believed lost or stuck (a new row)
-            mix = px4_tables([c.trim.failed], cfg.airframe, cfg.px4_airmode).mix
-            tab = tab._replace(px4=tab.px4._replace(mix=np.ascontiguousarray(np.concatenate([tab.px4.mix, mix]))))
         self.tail = (tab,) + self.tail[1:]
         self.plans.append((k, c))
         self.detections.append(found)
@@ -786,7 +783,7 @@ def prepare_flight(
         np.empty(S, dtype=np.bool_),
     )
     tab = controller_tables("external" if external else cfg.controller, configs, p,
-                            cfg.px4_airmode, K_omega)  # fmt: skip
+                            cfg.px4_airmode, K_omega, 1.0 / (every * dt))  # fmt: skip
     tail = (
         tab, pl, runs, me, rec, data.qpos, data.qvel, data.ctrl, data.qfrc_applied[free_joint_dofs(model)],
         model.actuator_ctrlrange,

@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..allocators.indi import append_indi_row
 from ..analysis.controller import Controller, make_controller
 from ..analysis.failures import Failure
+from ..core.controllers import INDI, PX4
 from ..core.paper_controller import PaperTables
 from ..core.step import DEGRADE, DETECT, KILL, STUCK
 
@@ -40,8 +42,18 @@ def core_events(failures, dt: float, n_steps: int, detect: str, delay_s: float) 
     return out
 
 
-def append_row(tab: PaperTables, c: Controller) -> PaperTables:
-    """The tables with controller c as a new last row (the gain and setpoint are the tables')."""
+def append_row(tab: PaperTables, c: Controller, p=None) -> PaperTables:
+    """The tables with controller c as a new last row (the gain and setpoint are the tables'); INDI's
+    (``tab.kind`` INDI) with its own row for airframe ``p``; PX4's (``tab.kind`` PX4) with the allocation
+    without the motors c's trim has lost or holds stuck (CA_FAILURE_MODE = 1 generalised; a partial loss,
+    of which PX4's allocation has no model, keeps the healthy mix)."""
+    if tab.kind == INDI:
+        tab = tab._replace(indi=append_indi_row(tab.indi, c, p))
+    elif tab.kind == PX4:
+        from ..controllers import px4_tables
+
+        mix = px4_tables([c.trim.failed], p, tab.px4.airmode).mix
+        tab = tab._replace(px4=tab.px4._replace(mix=np.ascontiguousarray(np.concatenate([tab.px4.mix, mix]))))
     return tab._replace(
         RaM=np.ascontiguousarray(np.concatenate([tab.RaM, c.RaM[None].astype(float)])),
         omega_r_bar=np.ascontiguousarray(np.concatenate([tab.omega_r_bar, c.omega_r_bar[None].astype(float)])),
@@ -79,7 +91,7 @@ class Planner:
         new row and its request cleared. ``detection``: see :func:`take_detection`."""
         failed, eta, stuck, detection = take_detection(i, k, runs, failures, detect, delay_s, self.dt)
         c = self.controller(failed, eta, stuck)
-        tab = append_row(tab, c)
+        tab = append_row(tab, c, self.p)
         runs.config[i] = tab.RaM.shape[0] - 1
         return tab, c, detection
 
