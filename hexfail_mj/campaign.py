@@ -165,13 +165,7 @@ def _parse(argv) -> tuple[CampaignConfig, Path, bool, dict]:
     from .analysis.failures import FailureSpecError
 
     airframe = airframe_option(args)
-    lqr = lqr_option(args)
-    from .controllers import ALIASES
-
-    if args.controller == "indi" and lqr != "paper":
-        raise UsageError(f"--lqr {lqr}: the LQR's design; --controller indi has no LQR")
-    if args.controller in ALIASES:
-        args.controller, lqr = ALIASES[args.controller]
+    lqr = lqr_option(args)  # resolves --controller paper-actuator
     for f in args.fail:
         try:
             all_sets = f.strip().lower() == "all"

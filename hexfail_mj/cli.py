@@ -109,11 +109,22 @@ def add_lqr_option(ap: argparse.ArgumentParser) -> None:
 
 
 def lqr_option(args) -> str:
-    """The ``--lqr`` design, checked: UsageError naming the choices."""
+    """The ``--lqr`` design, checked: UsageError naming the choices. A ``--controller`` alias
+    (:data:`hexfail_mj.controllers.ALIASES`, ``paper-actuator``) is resolved into ``args.controller`` and
+    the design; ``indi`` takes no design."""
     from .analysis.actuator_lqr import LQR_DESIGNS
 
     if args.lqr not in LQR_DESIGNS:
         raise UsageError(f"--lqr {args.lqr!r}: choose one of {', '.join(LQR_DESIGNS)}")
+    controller = getattr(args, "controller", None)
+    if controller == "indi" and args.lqr != "paper":
+        raise UsageError(f"--lqr {args.lqr}: the LQR's design; --controller indi has no LQR")
+    from .controllers import ALIASES
+
+    if controller in ALIASES:  # paper-actuator: the paper's management with the actuator-aware gain
+        if args.lqr != "paper":
+            raise UsageError(f"--lqr {args.lqr}: --controller {controller} sets the design itself")
+        args.controller, args.lqr = ALIASES[controller]
     return args.lqr
 
 

@@ -279,7 +279,9 @@ def load_controller(spec: str):
     The module is imported once per process (its top-level code runs once): the result is cached by
     the spec (a file by its resolved path). Raises :class:`ControllerError` (one line) otherwise."""
     if not isinstance(spec, str) or ":" not in spec:
-        raise ControllerError(f"{spec!r}: not a built-in controller ({', '.join(BUILTIN)}) nor module:function")
+        raise ControllerError(
+            f"{spec!r}: not a built-in controller ({', '.join(BUILTIN + tuple(ALIASES))}) nor module:function"
+        )
     mod_name, _, attr = spec.rpartition(":")
     if mod_name.endswith(".py"):
         path = Path(mod_name)

@@ -130,8 +130,8 @@ def build_parser() -> ArgumentParser:
     ap.add_argument(
         "--controller",
         default="paper",
-        help="paper (default), px4, none, indi (INDI, in Python), or module:function / file.py:function (a Python "
-        "controller)",
+        help="paper (default), paper-actuator (= --lqr actuator), px4, none, indi (compiled INDI), or "
+        "module:function / file.py:function (a Python controller: docs/controllers.md)",
     )
     ap.add_argument("--px4-airmode", type=int, default=None, help="PX4's MC_AIRMODE for --controller px4: 0, 1 or 2 "
                     "(default 0)")  # fmt: skip

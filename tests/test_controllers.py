@@ -133,8 +133,9 @@ def test_campaign_cli_controller(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert summary["controller"] == "px4" and summary["sets"][0]["runs"] == 2
     assert campaign_main(argv + ["--controller", "pid"]) == 2
-    assert "--controller 'pid': not a built-in controller (paper, px4, none) nor module:function" in (
-        capsys.readouterr().err
+    assert (
+        "--controller 'pid': not a built-in controller (paper, px4, none, indi, paper-actuator) nor module:function"
+        in capsys.readouterr().err
     )  # campaigns fly Python controllers too (issue 22)
 
 

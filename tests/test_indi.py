@@ -75,13 +75,16 @@ def test_compiled_indi_equals_the_numpy_reference():
     cfg = FlightConfig(failed=(1, 3, 5), at_s=0.3, duration_s=0.6, airframe=REALISTIC, controller="indi")
     compiled = fly(cfg)
     fs = prepare_flight(cfg, external=True)
-    healthy = fs.planner.controller((), np.ones(6), {})
-    ref = IndiReference(indi_tables([healthy, fs.failure], REALISTIC, 1000.0))
+    n = REALISTIC.n_rotors
+    healthy = fs.planner.controller((), np.ones(n), {})
+    failure = fs.planner.controller(cfg.rotor_indices, np.ones(n), {})
+    ref = IndiReference(indi_tables([healthy, failure], REALISTIC, 1000.0))
 
-    def make(failed, airframe):
+    def make(failed, airframe):  # failed: the oracle's report, () and then (1, 3, 5)
         return lambda x, sp, t: ref.step(x, sp, 1 if failed else 0)
 
-    python = finish_flight(fs, *fly_external(fs, make))
+    j, reason, steps, _ = fly_external(fs, make)
+    python = finish_flight(fs, j, reason, steps)
     assert python.end_reason == compiled.end_reason == "duration"
     assert np.allclose(python.omega_cmd, compiled.omega_cmd, rtol=1e-7, atol=1e-6)
     assert np.allclose(python.x, compiled.x, rtol=1e-7, atol=1e-9)
