@@ -17,9 +17,10 @@ demo: install
 	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m hexfail_mj.fly --airframe octo-x --fail 1,2 --duration 6
 	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m hexfail_mj.fly --airframe coax-x8 --fail 1,6 --duration 6
 
-# On every core (pytest-xdist), a test file per worker so that the flights a file's tests share are flown once.
+# On every core (pytest-xdist): tests that share a module fixture (a flight) are one unit, flown once, every other
+# test function a unit of its own, the slowest first (tests/conftest.py).
 test: install
-	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m pytest -q -n auto --dist loadfile
+	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m pytest -q -n auto --dist loadgroup --no-loadscope-reorder
 
 bench: install
 	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m hexfail_mj.bench

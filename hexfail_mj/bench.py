@@ -122,7 +122,7 @@ def closed_loop(repeats: int, airframe: str = "paper", failed=(1, 3, 5)) -> dict
     }
 
 
-def compile_and_startup() -> dict:
+def compile_and_startup(cache_dir=None, stderr: list | None = None) -> dict:
     """The core's compile time (a cold numba cache, in fresh processes) and a warm start.
 
     ``startup_s``: a whole ``fly --duration 1`` process with the cache warm, as
@@ -133,6 +133,9 @@ def compile_and_startup() -> dict:
     warm one), then in that cache ``replan`` (a re-planning flight) and
     ``campaign`` (``batch_span``), each ``python -m hexfail_mj.precompile``'s time
     for it less the same with the cache warm.
+
+    ``cache_dir``: the empty folder to use as numba's cache (default: a temporary one, removed after);
+    ``stderr``: a list that receives the cold and then the warm ``fly`` process's stderr.
     """
     import subprocess
 
@@ -140,7 +143,9 @@ def compile_and_startup() -> dict:
 
     def timed(env) -> float:
         t = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        p = subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, text=True)
+        if stderr is not None:
+            stderr.append(p.stderr)
         return time.perf_counter() - t
 
     def precompiled(env) -> dict:
@@ -148,8 +153,8 @@ def compile_and_startup() -> dict:
                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)  # fmt: skip
         return json.loads(p.stdout)
 
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir) if cache_dir is not None else tmp}
         cold = timed(env)
         warm = timed(env)
         first, again = precompiled(env), precompiled(env)

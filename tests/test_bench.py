@@ -2,11 +2,23 @@
 
 import json
 
+from hexfail_mj import bench
 from hexfail_mj.bench import main
 
 
-def test_bench_quick_json_shape(capsys):
-    assert main(["--quick", "--json"]) == 0
+def test_bench_quick_json_shape(capsys, monkeypatch, tmp_path):
+    """Every figure is reported; and the cold start it measures is what a user meets: with an empty
+    numba cache the core compiles and one line on stderr says so; the next process loads the cached
+    machine code and says nothing (the cache is keyed by the core's sources). One cold compile serves
+    both (each costs a minute on a loaded machine), so the bench's is flown in a folder seen here."""
+    said = []
+    cold_start = bench.compile_and_startup
+    monkeypatch.setattr(bench, "compile_and_startup", lambda: cold_start(cache_dir=tmp_path / "cache", stderr=said))
+    assert main(["--quick", "--json"]) == 0  # its fly processes exit 0 (a failed one raises)
+    first, second = said
+    assert "compiling the flight core once" in first
+    assert "compiling" not in second
+    assert any((tmp_path / "cache").rglob("*.nbi"))
     out = json.loads(capsys.readouterr().out)
     keys = {"bare_step_us", "closed_loop_step_us", "closed_loop_ratio", "campaign", "video", "analysis_all_s"}
     keys |= {"flight_setup_ms", "flight_us_per_step", "real_time_factor", "analysis_cli_s"}
@@ -28,6 +40,8 @@ def test_bench_quick_json_shape(capsys):
     } <= set(out["campaign"][0])
     assert {"physics_s", "render_s", "encode_s", "total_s"} <= set(out["video"])
     assert out["video"]["frames"] == 301 and all(v > 0 for v in out["video"].values())
+    assert set(out["compile_s"]) == {"fly", "replan", "campaign"} and out["startup_s"] > 0
+    assert {"cold_fly_s", "cold_vs_warm"} <= set(out)
 
 
 def test_bench_bad_input(capsys):

@@ -173,20 +173,8 @@ def test_motor_tau_and_rotor_inertia_reach_the_flight(capsys):
     assert json.loads(capsys.readouterr().out)["metrics"]["max_tilt_deg"] > fast
 
 
-def test_first_run_says_it_compiles_and_later_runs_do_not(tmp_path):
-    """With an empty numba cache the core compiles and one line on stderr says so; the next process
-    loads the cached machine code and says nothing (the cache is keyed by the core's sources)."""
-    import subprocess
-    import sys
-
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "MUJOCO_GL": "osmesa"}
-    cmd = [sys.executable, "-m", "hexfail_mj.fly", "--duration", "0.5", "--no-video"]
-    first = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300, cwd=tmp_path)
-    second = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300, cwd=tmp_path)
-    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
-    assert "compiling the flight core once" in first.stderr
-    assert "compiling" not in second.stderr
-    assert any((tmp_path / "cache").rglob("*.nbi"))
+# The first run with an empty numba cache says it compiles and the next says nothing: asserted by
+# tests/test_bench.py::test_bench_quick_json_shape on the bench's own cold start (one cold compile for both).
 
 
 def test_negative_wind_components_are_values(capsys):
