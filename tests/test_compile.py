@@ -11,6 +11,24 @@ import numpy as np
 from hexfail_mj.core import jit
 
 
+def test_only_the_entry_point_called_from_c_has_a_c_wrapper():
+    """numba's C wrapper of an entry point takes every field of its NamedTuples as an argument and costs
+    compile time: batch_span (called by MuJoCo's batch) has one, run_span (called from Python) and the
+    Python copy of an internal kernel have only the CPython wrapper, internal kernels neither."""
+    from hexfail_mj.core.batch_span import batch_span
+    from hexfail_mj.core.loops import run_span
+    from hexfail_mj.core.step import control_step
+
+    def wrappers(d):
+        opts = d.targetoptions
+        return not opts.get("no_cpython_wrapper", False), not opts.get("no_cfunc_wrapper", False)
+
+    assert wrappers(batch_span) == (True, True)
+    assert wrappers(run_span) == (True, False)
+    assert wrappers(control_step) == (False, False)
+    assert wrappers(control_step.from_python()) == (True, False)
+
+
 def test_every_flight_and_a_campaign_share_one_compiled_loop():
     """The paper controller's flight, PX4's, a re-planning flight with the residual detector and a campaign
     fly one compilation of each kernel: constants passed between kernels do not specialise them (numba

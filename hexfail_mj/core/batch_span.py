@@ -79,7 +79,7 @@ def _compiled_check(typingctx):
     return types.int64(), codegen
 
 
-@kernel(python=True)
+@kernel(python=True, c=True)  # MuJoCo's batch calls it from C
 def batch_span(m, d, sim, arg):
     """Fly run ``sim`` (MuJoCo model ``m``, data ``d``) from step k[sim] to k1 of the Chunk at ``arg``."""
     if load_word(arg) != _compiled_check():  # packed for another type than this code's: do nothing

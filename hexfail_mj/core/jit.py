@@ -126,13 +126,16 @@ class _Kernel(resolve_dispatcher_from_str("cpu")):
             return super().compile(sig)
 
 
-def _compile(fn, inline: bool, wrappers: bool, cls=None):
+def _compile(fn, inline: bool, wrappers: bool, cls=None, c: bool = False):
     """numba's dispatcher of ``fn`` (what ``njit(cache=True, ...)`` makes), cached in :data:`CACHE_DIR`;
-    ``wrappers=False``: without the CPython and C wrappers (it can then be called from compiled code only)."""
+    ``wrappers=False``: without the CPython wrapper (it can then be called from compiled code only);
+    ``c=True``: with the C wrapper too (for a caller in C)."""
     options = dict(nopython=True, nogil=True, _nrt=False, boundscheck=None)
     options["inline"] = "always" if inline else "never"
     if not wrappers:
-        options.update(no_cpython_wrapper=True, no_cfunc_wrapper=True)
+        options.update(no_cpython_wrapper=True)
+    if not c:
+        options.update(no_cfunc_wrapper=True)
     saved = numba.config.CACHE_DIR
     numba.config.CACHE_DIR = CACHE_DIR  # read once, when the dispatcher's cache is made
     try:
@@ -167,7 +170,7 @@ class _Internal(_Kernel):
         return twin
 
 
-def kernel(fn=None, *, inline: bool = False, python: bool = False):
+def kernel(fn=None, *, inline: bool = False, python: bool = False, c: bool = False):
     """Compile ``fn`` as a core kernel: nopython, nogil, no NRT, cached in :data:`CACHE_DIR`.
 
     ``inline=True`` (``@kernel(inline=True)``) inlines it into its callers in numba's IR, for a
@@ -176,16 +179,22 @@ def kernel(fn=None, *, inline: bool = False, python: bool = False):
     a control step's arithmetic.
 
     ``python=True`` marks an entry point, a kernel the package calls from Python (or, as
-    :func:`~hexfail_mj.core.batch_span.batch_span`, from C): it is compiled with numba's CPython
-    and C wrappers. Every other kernel is compiled without them, because compiled code calls it
-    natively: the CPython wrapper of a kernel that takes :class:`~hexfail_mj.core.step.Runs`
-    unboxes its ~60 arrays one by one, and making and compiling these wrappers was about a third
-    of the core's compile time (``python -m hexfail_mj.bench``, ``compile_s``). Such a kernel
-    still works from Python (tests call many): that call compiles a copy with the wrappers.
+    :func:`~hexfail_mj.core.batch_span.batch_span`, from C): it is compiled with numba's CPython wrapper
+    (and its C wrapper with ``c=True``). Every other kernel is compiled without them, because compiled
+    code calls it natively: the CPython wrapper of a kernel that takes
+    :class:`~hexfail_mj.core.step.Runs` unboxes its ~60 arrays one by one, and making and compiling
+    these wrappers was about a third of the core's compile time (``python -m hexfail_mj.bench``,
+    ``compile_s``). Such a kernel still works from Python (tests call many): that call compiles a copy
+    with the CPython wrapper.
+
+    ``c=True`` (with ``python=True``) adds numba's C wrapper, for an entry point called from C
+    (:func:`~hexfail_mj.core.batch_span.batch_span`, by MuJoCo's batch): only it needs one, and the C
+    wrapper of :func:`~hexfail_mj.core.loops.run_span`, which takes every field of its NamedTuples as an
+    argument, cost 5-10 % of a first flight's compile (29.9 s of CPU against 31.4 s, measured alone).
     """
     if fn is None:
-        return lambda f: kernel(f, inline=inline, python=python)
-    return _compile(fn, inline, wrappers=python, cls=None if python else _Internal)
+        return lambda f: kernel(f, inline=inline, python=python, c=c)
+    return _compile(fn, inline, wrappers=python, cls=None if python else _Internal, c=c)
 
 
 def _cached_on_disk(dispatcher) -> bool:
