@@ -36,7 +36,9 @@ SPLIT_BY = {"test_resume_from_every_state_ends_with_the_same_files": "mode"}
 #: The slowest tests' units first (module::function), slowest first: docs/development.md's table.
 FIRST = (
     "test_bench.py::test_bench_quick_json_shape",
+    "test_video.py::test_render_video_after_mujoco_was_imported_first",
     "test_cluster.py::test_scheduler_started_apart_with_ctrl_c_and_resume",
+    "test_wobble.py::test_reproduce_sweep_writes_figures_and_table",
     "test_simulate.py::test_reproduce_writes_figures",
     "test_core.py::test_control_step_applies_events_and_holds_between_control_steps",
     "test_cluster.py::test_resume_from_every_state_ends_with_the_same_files",
@@ -49,7 +51,6 @@ FIRST = (
     "test_actuator_lqr.py::test_critical_spin_rate_of_both_designs",
     "test_env.py::test_check_env_passes",
     "test_compile.py::test_two_processes_compiling_at_once_leave_a_cache_both_signatures_load_from",
-    "test_video.py::test_render_video_after_mujoco_was_imported_first",
     "test_compile.py::test_every_flight_and_a_campaign_share_one_compiled_loop",
     "test_multirotor.py::test_symmetry_group_equals_brute_force",
     "test_viewer.py::test_viewer_starts_and_steps_under_xvfb",
