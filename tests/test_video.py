@@ -399,10 +399,15 @@ def test_gl_errors_name_the_backend(monkeypatch):
 
 def clean_env(bin_dir):
     """A user's shell on a headless machine: no MUJOCO_GL, no DISPLAY, and no ffmpeg on PATH whatever the
-    machine has: PATH is ``bin_dir``, a new empty folder (python is started by its full path)."""
+    machine has: PATH is ``bin_dir``, a new empty folder (python is started by its full path). The numba
+    cache this run uses is kept (``NUMBA_CACHE_DIR``, if set), so that the script loads the compiled core
+    ``make install`` built instead of compiling into ``~/.cache`` when that is cold."""
     bin_dir.mkdir(exist_ok=True)
     assert not any(bin_dir.iterdir())
-    return {"PATH": str(bin_dir), "HOME": os.environ.get("HOME", "/")}
+    env = {"PATH": str(bin_dir), "HOME": os.environ.get("HOME", "/")}
+    if "NUMBA_CACHE_DIR" in os.environ:
+        env["NUMBA_CACHE_DIR"] = os.environ["NUMBA_CACHE_DIR"]
+    return env
 
 
 def run_script(code, bin_dir):
