@@ -119,3 +119,59 @@ def test_env_takes_any_airframe():
     assert info["failed"] == (1, 2) and obs.shape == (20,)
     with pytest.raises(ValueError, match="motor 9 does not exist"):
         HexFailEnv(fail="9", airframe="octo-x")
+
+
+def _fly_env(env, actions):
+    """Reset (seed 0) and step ``actions(k)`` until the episode ends; the record."""
+    env.reset(seed=0)
+    k, done = 0, False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(actions(k))
+        done, k = terminated or truncated, k + 1
+    return env.unwrapped.record()
+
+
+@pytest.mark.parametrize(
+    "controller, fields",
+    [("paper", {}), ("indi", {}), ("paper-actuator", {"controller": "paper", "lqr": "actuator"}), ("px4", {})],
+)
+def test_a_built_in_controller_flies_the_env_and_zero_residuals_are_fly(controller, fields):
+    """HexFailEnv(controller=...) flies that built-in controller, re-planned at each detection (the
+    residual detector, a sequential loss), the action a residual on its command: zero actions fly ``fly``'s
+    flight of that controller bit for bit (issue 21: the environment accepts every built-in controller)."""
+    spec = dict(failures="1@0.3,3@0.5", at_s=0.3, duration_s=0.8, detect="residual")
+    env = HexFailEnv(fail="1@0.3,3@0.5", at_s=0.3, duration_s=0.8, detect="residual", controller=controller)
+    assert env.action_space.low.tolist() == [-1.0] * 6 and env.action_space.high.tolist() == [1.0] * 6
+    rec = _fly_env(env, lambda k: np.zeros(6))
+    ref = fly(FlightConfig(**spec, **{"controller": controller, **fields}))
+    np.testing.assert_array_equal(rec.x, ref.x)
+    np.testing.assert_array_equal(rec.omega_cmd, ref.omega_cmd)
+    assert rec.detections == ref.detections and [d["motors"] for d in ref.detections] == [[1], [3]]
+
+
+def test_the_residual_adds_to_the_thrust_fraction():
+    """A residual du on motor 2 makes its first command the controller's thrust fraction plus du:
+    (Omega / omega_max)^2 = u + du (T = u b omega_max^2); the other motors' commands are the controller's;
+    a residual that takes a motor below zero thrust commands it 0 and counts as saturated."""
+    env = HexFailEnv(fail="none", duration_s=0.05, controller="paper")
+    du = np.zeros(6)
+    du[1] = 0.1
+    rec = _fly_env(env, lambda k: du)
+    ref = fly(FlightConfig(duration_s=0.05))
+    w = PAPER.omega_max
+    assert (rec.omega_cmd[0, 1] / w) ** 2 == pytest.approx((ref.omega_cmd[0, 1] / w) ** 2 + 0.1, rel=1e-12)
+    np.testing.assert_array_equal(np.delete(rec.omega_cmd[0], 1), np.delete(ref.omega_cmd[0], 1))
+    cut = _fly_env(HexFailEnv(fail="none", duration_s=0.05, controller="paper"), lambda k: -np.eye(6)[0])
+    assert cut.omega_cmd[0, 0] == 0.0 and cut.saturated[0] and not ref.saturated[0]
+
+
+def test_check_env_passes_with_a_built_in_controller():
+    check_env(HexFailEnv(fail="1,3,5", at_s=0.1, duration_s=0.3, controller="indi"), skip_render_check=True)
+
+
+def test_a_controller_the_env_cannot_take():
+    with pytest.raises(ValueError, match=r"^controller='pid': a built-in controller \(paper, px4, none, indi, "
+                       r"paper-actuator\) whose command the action corrects, or None \(the agent is the controller\)$"):
+        HexFailEnv(controller="pid")
+    with pytest.raises(ValueError, match="give the controller once"):
+        HexFailEnv(controller="paper-actuator", lqr="actuator")

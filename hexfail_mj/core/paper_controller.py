@@ -64,6 +64,10 @@ class PaperTables(NamedTuple):
         paper's -K Delta x alone.
     indi : IndiTables
         INDI's configurations (:mod:`hexfail_mj.core.indi`; empty unless kind is INDI).
+    residual : (n,) or (0,)
+        a thrust fraction added to each rotor's command after the controller's, whatever its kind
+        (:func:`add_residual`: the Gymnasium environment's residual action on a built-in controller,
+        written from Python between control steps); empty (every other flight): nothing added.
     """
 
     minus_K: np.ndarray
@@ -78,6 +82,7 @@ class PaperTables(NamedTuple):
     omega_bar: np.ndarray | None = None
     rotor_feedback: bool = False
     indi: IndiTables | None = None
+    residual: np.ndarray | None = None
 
 
 def paper_tables(controllers) -> PaperTables:
@@ -96,6 +101,7 @@ def paper_tables(controllers) -> PaperTables:
         omega_bar=np.ascontiguousarray(np.stack([c.trim.omega for c in controllers]).astype(float)),
         rotor_feedback=False,
         indi=empty_indi(len(c0.omega_r_bar)),
+        residual=np.zeros(0),
     )
 
 
@@ -164,6 +170,30 @@ def paper_command_at(tab, c, x, sp, cos_psi, sin_psi, wr, om):
         if w < 0.0 or w > wmax:
             saturated = True
     return saturated
+
+
+@kernel(inline=True)
+def add_residual(wr, du, wmax) -> bool:
+    """Add the thrust fraction du_i to rotor i's command Omega_r (in place); returns whether a command
+    left [0, omega_max].
+
+    A command omega = wr^2 is the thrust fraction u = (omega / omega_max)^2 = (wr / wmax)^4 of
+    T = u b omega_max^2 (a negative wr commands nothing: u = 0); the new one is u + du_i, so
+    wr = wmax (u + du_i)^(1/4), or 0 where u + du_i < 0; a rotor with du_i = 0 keeps its command.
+    """
+    out = False
+    for j in range(du.shape[0]):
+        if du[j] == 0.0:  # nothing added: the controller's own command, bit for bit
+            continue
+        r = wr[j] / wmax if wr[j] > 0.0 else 0.0
+        u = r * r * r * r + du[j]
+        if u > 0.0:
+            wr[j] = wmax * math.sqrt(math.sqrt(u))
+            out = out or u > 1.0
+        else:
+            wr[j] = 0.0
+            out = out or u < 0.0
+    return out
 
 
 @kernel(inline=True)

@@ -37,7 +37,7 @@ from .detector import Detector, detect, new_detector
 from .indi import state_size
 from .jit import kernel
 from .landing import TD_SIZE, setpoint_now
-from .paper_controller import clipped_speeds
+from .paper_controller import add_residual, clipped_speeds
 from .plant import body_wrench, ground_effect, motors, spin_sum
 from .rng import STREAMS
 from .sensors import imu_sample, sense
@@ -269,6 +269,8 @@ def control_step(i, k, tab, pl, runs, qpos, qvel, ctrlrange, act):
         return False
     runs.saturated[i] = command_at(tab, runs.config[i], xc, runs.sp[i], cos_psi, sin_psi, wr, runs.omega[i],
                                      runs.ctl[i])  # fmt: skip
+    if tab.residual.shape[0] and add_residual(wr, tab.residual, tab.omega_r_max):  # a Gym agent's correction
+        runs.saturated[i] = True
     clipped_speeds(wr, tab.omega_r_max, omega_cmd)
     hold, motor_in = runs.hold[i], runs.motor_in[i]
     for j in range(hold.shape[0]):  # a stuck motor ignores its command

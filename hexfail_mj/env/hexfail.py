@@ -20,8 +20,13 @@ Observation (float64)
     ``"x"`` (the state), ``"setpoint"``, ``"imu"`` (gyro, specific force, FRD)
     and ``"report"`` (the :class:`~hexfail_mj.controllers.Report`).
 Action
-    Six normalised rotor thrust commands u in [0, 1]: rotor i is commanded
-    T_i = u_i b omega_max^2, i.e. Omega_i = omega_max sqrt(u_i) (clipped to [0, 1]).
+    n normalised rotor thrust commands u in [0, 1] (six for Table 1's hexacopter): rotor i is
+    commanded T_i = u_i b omega_max^2, i.e. Omega_i = omega_max sqrt(u_i) (clipped to [0, 1]).
+    With ``controller=`` a built-in controller (``paper``, ``paper-actuator``, ``indi``, ``px4``,
+    ``none``) flies, re-planning at each detection as in ``fly``, and the action is a residual on its
+    command: du in [-1, 1]^n added to each rotor's thrust fraction, u_i + du_i
+    (:func:`~hexfail_mj.core.paper_controller.add_residual`); zero actions fly ``fly``'s flight of that
+    controller bit for bit.
 Reward (per control step)
     :math:`-(|e_p| + 0.1 \sqrt{\phi^2 + \theta^2} + 0.01 |r|)\, \Delta t_c`
     (position error [m], tilt [rad], yaw rate [rad/s], control period [s]),
@@ -115,6 +120,10 @@ class HexFailEnv(gym.Env):
         Append the detected failure mask to the observation.
     offset_scale : float
         Spread of the random start offset (campaign's OFFSET_SIGMA units); 0: exactly Section 5.1's.
+    controller : str, optional
+        None (default): the agent is the controller. A built-in controller's name
+        (:data:`hexfail_mj.controllers.BUILTIN`, ``paper-actuator``): it flies, and the action is a
+        residual thrust fraction on its command (see the module docstring).
     render_mode : None or "rgb_array"
     **flight : further FlightConfig fields (airframe, integrator, ...).
     """
@@ -133,6 +142,7 @@ class HexFailEnv(gym.Env):
         render_mode=None,
         width=480,
         height=360,
+        controller=None,
         **flight,
     ):
         airframe = flight.get("airframe", PAPER)
@@ -144,6 +154,18 @@ class HexFailEnv(gym.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if not (math.isfinite(offset_scale) and offset_scale >= 0):
             raise ValueError(f"offset_scale must be a finite number >= 0, got {offset_scale!r}")
+        if controller is not None:
+            from ..controllers import ALIASES, BUILTIN, resolve
+
+            if controller not in BUILTIN + tuple(ALIASES):
+                raise ValueError(
+                    f"controller={controller!r}: a built-in controller ({', '.join(BUILTIN + tuple(ALIASES))}) "
+                    "whose command the action corrects, or None (the agent is the controller)"
+                )
+            if "controller" in flight or ("lqr" in flight and controller in ALIASES):
+                raise ValueError(f"controller={controller!r}: give the controller once, not also in the flight")
+            flight["controller"], flight["lqr"] = resolve(controller, flight.get("lqr", "paper"))
+        self.residual = controller is not None
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
         self.observe_failures = bool(observe_failures)
@@ -157,7 +179,8 @@ class HexFailEnv(gym.Env):
         self.n = n
         size = 12 + (n if self.observe_failures else 0)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
-        self.action_space = spaces.Box(0.0, 1.0, shape=(n,), dtype=np.float64)
+        low = -1.0 if self.residual else 0.0
+        self.action_space = spaces.Box(low, 1.0, shape=(n,), dtype=np.float64)
         self._fs = None
 
     # ------------------------------------------------------------------ API
@@ -171,8 +194,11 @@ class HexFailEnv(gym.Env):
         if self.offset_scale > 0:
             x0 = x0 + self.offset_scale * OFFSET_SIGMA * self.np_random.standard_normal(12)
         cfg = FlightConfig(**_failure_fields(failed), x0=tuple(float(v) for v in x0), **self._base)
-        self._fs = prepare_flight(cfg, external=True)
-        self._spans = Spans(self._fs)
+        self._fs = fs = prepare_flight(cfg, external=not self.residual)
+        if self.residual:  # the built-in controller flies; the action is added to its command
+            self._du = np.zeros(self.n)
+            fs.tail = (fs.tail[0]._replace(residual=self._du),) + fs.tail[1:]
+        self._spans = Spans(fs)
         self._k = 0
         self._period = cfg.steps_per_control * cfg.timestep_s
         return self._observe(), self._info()
@@ -183,8 +209,11 @@ class HexFailEnv(gym.Env):
         if self._spans.reason or self._k > self._fs.n_steps:
             raise RuntimeError("the episode has ended: call reset()")
         fs, spans = self._fs, self._spans
-        u = np.clip(np.asarray(action, dtype=float).reshape(self.n), 0.0, 1.0)
-        spans.command(fs.cfg.airframe.omega_max * np.sqrt(u))
+        if self.residual:
+            self._du[:] = np.clip(np.asarray(action, dtype=float).reshape(self.n), -1.0, 1.0)
+        else:
+            u = np.clip(np.asarray(action, dtype=float).reshape(self.n), 0.0, 1.0)
+            spans.command(fs.cfg.airframe.omega_max * np.sqrt(u))
         k1 = min(self._k + fs.cfg.steps_per_control, fs.n_steps + 1)
         spans.advance(self._k, k1)
         if any(fs.data.warning[w].number for w in DIVERGENCE_WARNINGS):
