@@ -177,7 +177,7 @@ def _allocate(Gi, c, v0, v1, v2, v3, st, UF, wr, u_max):
     return out
 
 
-@kernel
+@kernel(inline=True)
 def indi_command_at(tab, c, x, sp, cos_psi, sin_psi, wr, om, st):
     """INDI's Omega_r of configuration c about the setpoint sp (4,) into wr, its state in st
     (:func:`state_size` words); True when a command was clipped (after the yaw row was dropped).
