@@ -73,9 +73,9 @@ def run_options(args) -> dict:
     if (args.workers or args.scheduler) and importlib.util.find_spec("distributed") is None:
         option = "--workers" if args.workers else "--scheduler"
         raise UsageError(f"{option} needs Dask, which is not installed: pip install 'hexfail_mj[cluster]'")
-    from .controllers import BUILTIN, PYTHON_BUILTIN, ControllerError, load_controller
+    from .controllers import BUILTIN, ControllerError, load_controller
 
-    if args.controller not in BUILTIN + PYTHON_BUILTIN:
+    if args.controller not in BUILTIN:
         try:  # a Python controller, module:function or file.py:function (imported once: see load_controller)
             load_controller(args.controller)
         except ControllerError as e:

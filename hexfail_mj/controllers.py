@@ -167,7 +167,6 @@ from .sim.reports import Report
 
 __all__ = [
     "BUILTIN",
-    "PYTHON_BUILTIN",
     "AIRMODES",
     "controller_tables",
     "switches",
@@ -184,8 +183,6 @@ __all__ = [
 
 #: The built-in controllers, by name.
 BUILTIN = ("paper", "px4", "none", "indi")
-#: Built-in controllers written in Python, flown as a user's are (none today: INDI is compiled).
-PYTHON_BUILTIN: tuple[str, ...] = ()
 #: Names that are a built-in controller with the other LQR design (``compare``, ``campaign``, the Gym env):
 #: ``paper-actuator`` is the paper's management with the actuator-aware gain (``lqr="actuator"``).
 ALIASES = {"paper-actuator": ("paper", "actuator")}

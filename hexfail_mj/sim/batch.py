@@ -296,6 +296,8 @@ def run_batch(
     N = len(scenarios)
     if N == 0:
         raise ValueError("run_batch: no scenarios to fly")
+    if lqr != "paper" and controller == "indi":
+        raise ValueError(f"lqr {lqr!r} is the LQR's design; indi has no LQR")
     model = load_model(p)
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     dt = model.opt.timestep
@@ -317,33 +319,16 @@ def run_batch(
         and all(m != "residual" for m, _ in models)
         and all(all(f.kind == "total" and f.t_s == s.at_s for f in s.failure_list) for s in scenarios)
     )  # a Python controller stops for each detection, to be told of it (as in fly)
-    if lqr != "paper" and controller == "indi":
-        raise ValueError(f"lqr {lqr!r} is the LQR's design; indi has no LQR")
     delays = [round(d / dt) if switches(controller) and m != "none" else n_steps + 1 for m, d in models]
     kill = [int(round(s.at_s / dt)) for s in scenarios]
     if simple:  # total losses at one time (every controller): the failure configurations known in advance
-        configs = [healthy]
-        config_of = {}
-        for s in scenarios:
-            if s.failed and s.failed not in config_of:
-                config_of[s.failed] = len(configs)
-                rotors = rotor_indices(s.failed, p.n_rotors)
-                configs.append(make_controller(rotors, p, K=K, setpoint=setpoint, best_effort=True))
-        events = [
-            failure_events(rotor_indices(s.failed, p.n_rotors), k, min(n_steps + 1, k + ds), config_of.get(s.failed, 0))
-            for s, k, ds in zip(scenarios, kill, delays, strict=True)
-        ]
+        configs, events = _known_configurations(scenarios, p, K, setpoint, healthy, kill, delays, n_steps)
     else:  # the loop stops for each plan
         configs = [healthy]
         events = [core_events(s.failure_list, dt, n_steps, m, d) for s, (m, d) in zip(scenarios, models, strict=True)]
     tab = controller_tables("external" if python else controller, configs, p, px4_airmode, K_omega, 1.0 / dt)
     cond = conditions or Conditions()
-    specs = []
-    for s, ev, (m, _) in zip(scenarios, events, models, strict=True):
-        start = s.at_s + (detect_delay_s if s.failed else 0.0) + cond.land_after_s
-        land_step = int(round(start / dt)) if s.land else None
-        env = Environment(land_step, cond.descent_rate_m_s, s.wind_ned_m_s, s.turbulence, s.seed)
-        specs.append(RunSpec(ev, s.torque_nm, m == "residual", env, reference_time(s.at_s, duration_s, dt)))
+    specs = _run_specs(scenarios, events, models, cond, detect_delay_s, duration_s, dt)
     pl, runs, me = core_inputs(p, dt, 1, healthy.omega_r_bar**2, specs, setpoint, duration_s, altitude_m,
                                cond.noise, cond.ground_effect)  # fmt: skip
     shared = (tab, pl, runs, me, n_steps, planner, models)
@@ -376,6 +361,35 @@ def run_batch(
         touchdown=runs.td,
         clipped_commands=clipped,
     )
+
+
+def _known_configurations(scenarios, p, K, setpoint, healthy, kill, delays, n_steps: int):
+    """Runs whose failures are total losses at one time: (configurations, events), the healthy one and one
+    per distinct failure set (best effort where none holds), each run's kill at its step and its switch to
+    its set's row ``delays`` steps later (never past the flight)."""
+    configs, config_of = [healthy], {}
+    for s in scenarios:
+        if s.failed and s.failed not in config_of:
+            config_of[s.failed] = len(configs)
+            rotors = rotor_indices(s.failed, p.n_rotors)
+            configs.append(make_controller(rotors, p, K=K, setpoint=setpoint, best_effort=True))
+    events = [
+        failure_events(rotor_indices(s.failed, p.n_rotors), k, min(n_steps + 1, k + ds), config_of.get(s.failed, 0))
+        for s, k, ds in zip(scenarios, kill, delays, strict=True)
+    ]
+    return configs, events
+
+
+def _run_specs(scenarios, events, models, cond: Conditions, detect_delay_s: float, duration_s: float, dt: float):
+    """Each run's :class:`~hexfail_mj.sim.runs.RunSpec`: its events, body torque, detector, landing and
+    weather, and the time its metrics count from."""
+    specs = []
+    for s, ev, (m, _) in zip(scenarios, events, models, strict=True):
+        start = s.at_s + (detect_delay_s if s.failed else 0.0) + cond.land_after_s
+        land_step = int(round(start / dt)) if s.land else None
+        env = Environment(land_step, cond.descent_rate_m_s, s.wind_ned_m_s, s.turbulence, s.seed)
+        specs.append(RunSpec(ev, s.torque_nm, m == "residual", env, reference_time(s.at_s, duration_s, dt)))
+    return specs
 
 
 def _known_switches(scenarios, kill, delays, n_steps: int, dt: float, acc) -> list[list[dict]]:

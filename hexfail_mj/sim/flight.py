@@ -46,7 +46,6 @@ from ..analysis.sampling import sampled_spectral_radius, slowest_stable_rate
 from ..controllers import (
     AIRMODES,
     BUILTIN,
-    PYTHON_BUILTIN,
     controller_tables,
     is_builtin,
     load_controller,
@@ -408,12 +407,12 @@ class FlightConfig:
         if self.px4_airmode not in AIRMODES:
             raise FlightConfigError("px4_airmode", self.px4_airmode, "must be 0, 1 or 2 (PX4's MC_AIRMODE)")
         if not isinstance(self.controller, str) or not (
-            is_builtin(self.controller) or self.controller in PYTHON_BUILTIN or ":" in self.controller
+            is_builtin(self.controller) or ":" in self.controller
         ):
             raise FlightConfigError(
                 "controller",
                 self.controller,
-                f"must be one of {', '.join(BUILTIN + PYTHON_BUILTIN)} or module:function",
+                f"must be one of {', '.join(BUILTIN)} or module:function",
             )
         self._validate_environment()
         limit = self.max_record_bytes if self.max_record_bytes is not None else _default_memory_limit()
