@@ -123,7 +123,16 @@ class _Kernel(resolve_dispatcher_from_str("cpu")):
         if tuple(args) in self.overloads:
             return super().compile(sig)
         with global_compiler_lock, cache_lock():
-            return super().compile(sig)
+            entry = super().compile(sig)
+            if getattr(self, "_always_inline", False):
+                _mark_always_inline(self.overloads[tuple(args)])
+            return entry
+
+
+def _mark_always_inline(cres) -> None:
+    """Mark the LLVM function of a compiled kernel ``alwaysinline`` in the module its callers link."""
+    module = cres.library._get_module_for_linking()
+    module.get_function(cres.fndesc.mangled_name).add_function_attribute("alwaysinline")
 
 
 def _compile(fn, inline: bool, wrappers: bool, cls=None, c: bool = False):
@@ -131,7 +140,7 @@ def _compile(fn, inline: bool, wrappers: bool, cls=None, c: bool = False):
     ``wrappers=False``: without the CPython wrapper (it can then be called from compiled code only);
     ``c=True``: with the C wrapper too (for a caller in C)."""
     options = dict(nopython=True, nogil=True, _nrt=False, boundscheck=None)
-    options["inline"] = "always" if inline else "never"
+    options["inline"] = "never"
     if not wrappers:
         options.update(no_cpython_wrapper=True)
     if not c:
@@ -140,6 +149,7 @@ def _compile(fn, inline: bool, wrappers: bool, cls=None, c: bool = False):
     numba.config.CACHE_DIR = CACHE_DIR  # read once, when the dispatcher's cache is made
     try:
         disp = (cls or _Kernel)(py_func=fn, locals={}, targetoptions=options)
+        disp._always_inline = inline
         disp.enable_caching()
     finally:
         numba.config.CACHE_DIR = saved
@@ -173,10 +183,15 @@ class _Internal(_Kernel):
 def kernel(fn=None, *, inline: bool = False, python: bool = False, c: bool = False):
     """Compile ``fn`` as a core kernel: nopython, nogil, no NRT, cached in :data:`CACHE_DIR`.
 
-    ``inline=True`` (``@kernel(inline=True)``) inlines it into its callers in numba's IR, for a
-    kernel that takes :class:`~hexfail_mj.core.step.Runs`: numba passes a NamedTuple of arrays as
-    every array's fields one by one, so a call with the whole Runs (some 60 arrays) costs more than
-    a control step's arithmetic.
+    ``inline=True`` (``@kernel(inline=True)``) has LLVM inline it into its callers (its function is
+    marked ``alwaysinline`` in the code they link), for a kernel that takes
+    :class:`~hexfail_mj.core.step.Runs`: numba passes a NamedTuple of arrays as every array's fields
+    one by one, so a call with the whole Runs (some 60 arrays) costs more than a control step's
+    arithmetic. numba's own inlining (``inline="always"``) gave the same machine code at a far
+    higher compile time: it copies the callee's IR for each call, and its ``copy.deepcopy`` of each
+    block copies the whole variable scope again (the blocks do not share a memo), so that the copies
+    of the inlined control step took a third of a first flight's compile (33 s of 100 s under
+    cProfile; the first flight 51 s before, 37 s after, on the same machine).
 
     ``python=True`` marks an entry point, a kernel the package calls from Python (or, as
     :func:`~hexfail_mj.core.batch_span.batch_span`, from C): it is compiled with numba's CPython wrapper
