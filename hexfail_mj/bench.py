@@ -55,9 +55,11 @@ def compile_and_startup(cache_dir=None, stderr: list | None = None) -> dict:
     ``cold_fly_s``: the same process with an empty cache, and
     ``cold_vs_warm`` their ratio. ``compile_s``: per entry point, what an empty
     cache adds: ``fly`` (the flight loop, ``run_span``: the cold process less the
-    warm one), then in that cache ``replan`` (a re-planning flight) and
-    ``campaign`` (``batch_span``), each ``python -m hexfail_mj.precompile``'s time
-    for it less the same with the cache warm.
+    warm one: the loop of the paper's flight, :mod:`hexfail_mj.core.features`),
+    then in that cache ``replan`` (a re-planning flight with the residual
+    detector: the loop with every feature), ``campaign`` and
+    ``campaign_every_feature`` (``batch_span`` of each), each ``python -m
+    hexfail_mj.precompile``'s time for it less the same with the cache warm.
 
     ``cache_dir``: the empty folder to use as numba's cache (default: a temporary one, removed after);
     ``stderr``: a list that receives the cold and then the warm ``fly`` process's stderr.
@@ -84,7 +86,7 @@ def compile_and_startup(cache_dir=None, stderr: list | None = None) -> dict:
         warm = timed(env)
         first, again = precompiled(env), precompiled(env)
     compile_s = {"fly": cold - warm}
-    compile_s.update({k: first[k]["compile_s"] - again[k]["compile_s"] for k in ("replan", "campaign")})
+    compile_s.update({k: first[k]["compile_s"] - again[k]["compile_s"] for k in first if k != "fly"})
     return {"compile_s": compile_s, "startup_s": warm, "cold_fly_s": cold, "cold_vs_warm": cold / warm}
 
 
@@ -308,7 +310,8 @@ def _main(argv) -> int:
     print(
         f"start-up    : fly --duration 1 in {res['startup_s']:.2f} s with numba's cache warm, "
         f"{res['cold_fly_s']:.1f} s with an empty one ({res['cold_vs_warm']:.1f}x; target <= 6x); compiling adds: "
-        f"fly {cs['fly']:.1f} s, then a re-planning flight {cs['replan']:.1f} s and a campaign {cs['campaign']:.1f} s "
+        f"fly {cs['fly']:.1f} s, then a re-planning flight {cs['replan']:.1f} s (every feature), a campaign "
+        f"{cs['campaign']:.1f} s and one with every feature {cs['campaign_every_feature']:.1f} s "
         "(make install compiles them all)"
     )
     for c in res["campaign"] + res["campaign_octo"]:

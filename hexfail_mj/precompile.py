@@ -2,11 +2,12 @@
 
 The first command that flies would otherwise compile the core itself
 (:mod:`hexfail_mj.core`, tens of seconds). This flies what the README's
-first commands fly, briefly: the paper controller's flight and a re-planning
-flight (a partial then a total failure: :func:`~hexfail_mj.core.loops.run_span`,
-one signature for every flight) and a campaign of two runs
-(:func:`~hexfail_mj.core.batch_span.batch_span`), each with the argument
-types those commands pass, so that they load the machine code from
+first commands fly, briefly, in both loops :mod:`hexfail_mj.core.features`
+compiles: the paper controller's flight (the paper's flight), a re-planning
+flight with the residual detector (a partial then a total failure: every
+feature; :func:`~hexfail_mj.core.loops.run_span`), and a campaign of two runs
+of each (:func:`~hexfail_mj.core.batch_span.batch_span`), each with the
+argument types those commands pass, so that they load the machine code from
 :data:`~hexfail_mj.core.jit.CACHE_DIR` and compile nothing. With the cache
 already warm it only loads it (a few seconds). One line on stderr says what
 it does; ``--json`` prints the seconds each entry point took.
@@ -31,6 +32,7 @@ def precompile() -> dict:
     from .analysis.failures import parse_failures
     from .core import jit
     from .core.batch_span import batch_span
+    from .core.features import EVERY_FEATURE, PAPER_FLIGHT
     from .core.loops import run_span
     from .sim.batch import run_batch
     from .sim.campaign import CampaignConfig, draw_scenarios
@@ -55,7 +57,12 @@ def precompile() -> dict:
         lambda: fly(FlightConfig(failures=parse_failures("1@0.05:0.5,3@0.1"), duration_s=0.2, detect="residual")),
     )
     cfg = CampaignConfig(sets=((1, 3, 5),), runs=2, seed=0, duration_s=0.3, kill_window_s=(0.1, 0.2))
-    timed("campaign", batch_span, lambda: run_batch(draw_scenarios(cfg), duration_s=cfg.duration_s))
+    timed("campaign", batch_span(PAPER_FLIGHT), lambda: run_batch(draw_scenarios(cfg), duration_s=cfg.duration_s))
+    timed(
+        "campaign_every_feature",
+        batch_span(EVERY_FEATURE),
+        lambda: run_batch(draw_scenarios(cfg), duration_s=cfg.duration_s, detect="residual"),
+    )
     return out
 
 
@@ -63,11 +70,13 @@ def _main(argv) -> int:
     ap = ArgumentParser(prog=PROG, description="Compile hexfail_mj's flight core into numba's cache.")
     ap.add_argument("--json", action="store_true", help="print the seconds per entry point as JSON")
     args = ap.parse_args(argv)
-    from .core.batch_span import batch_span
+    from .core.batch_span import batch_spans
     from .core.jit import CACHE_DIR, _cached_on_disk
     from .core.loops import run_span
+    from .sim.flight import FlightConfig, prepare_flight
 
-    if all(_cached_on_disk(d) for d in (run_span, batch_span)):
+    plants = [prepare_flight(FlightConfig(detect=d, duration_s=0.1)).tail[1] for d in ("oracle", "residual")]
+    if all(_cached_on_disk(run_span, pl) for pl in plants) and all(_cached_on_disk(d) for d in batch_spans()):
         print(f"hexfail_mj: loading the flight core from numba's cache ({CACHE_DIR})", file=sys.stderr)
     else:
         print(

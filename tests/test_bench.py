@@ -46,7 +46,7 @@ def test_bench_quick_json_shape(capsys, monkeypatch, tmp_path):
     assert u["n_runs"] == 16 and set(u["step_us"]) == {"paper", "per_run", "batched"}
     assert {"per_run_vs_paper", "batched_vs_paper", "per_run_vs_batched"} <= set(u)
     assert out["video"]["frames"] == 301 and all(v > 0 for v in out["video"].values())
-    assert set(out["compile_s"]) == {"fly", "replan", "campaign"} and out["startup_s"] > 0
+    assert set(out["compile_s"]) == {"fly", "replan", "campaign", "campaign_every_feature"} and out["startup_s"] > 0
     assert {"cold_fly_s", "cold_vs_warm"} <= set(out)
 
 

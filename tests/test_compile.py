@@ -1,7 +1,8 @@
-"""How the core compiles: one specialisation per kernel, one loop for every flight and a campaign, and
-numba's cache safe with two processes compiling at once."""
+"""How the core compiles: one specialisation per kernel and loop variant (:mod:`hexfail_mj.core.features`), the
+hot kernels inlined into the loop, and numba's cache safe with two processes compiling at once."""
 
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -15,7 +16,7 @@ def test_only_the_entry_point_called_from_c_has_a_c_wrapper():
     """numba's C wrapper of an entry point takes every field of its NamedTuples as an argument and costs
     compile time: batch_span (called by MuJoCo's batch) has one, run_span (called from Python) and the
     Python copy of an internal kernel have only the CPython wrapper, internal kernels neither."""
-    from hexfail_mj.core.batch_span import batch_span
+    from hexfail_mj.core.batch_span import batch_spans
     from hexfail_mj.core.loops import run_span
     from hexfail_mj.core.step import control_step
 
@@ -23,44 +24,92 @@ def test_only_the_entry_point_called_from_c_has_a_c_wrapper():
         opts = d.targetoptions
         return not opts.get("no_cpython_wrapper", False), not opts.get("no_cfunc_wrapper", False)
 
-    assert wrappers(batch_span) == (True, True)
+    assert [wrappers(b) for b in batch_spans()] == [(True, True), (True, True)]
     assert wrappers(run_span) == (True, False)
     assert wrappers(control_step) == (False, False)
     assert wrappers(control_step.from_python()) == (True, False)
 
 
-def test_every_flight_and_a_campaign_share_one_compiled_loop():
-    """The paper controller's flight, PX4's, a re-planning flight with the residual detector and a campaign
-    fly one compilation of each kernel: constants passed between kernels do not specialise them (numba
-    made run_span(0, ...) and run_span(i, ...) two compilations of the loop, desaturate five). In a fresh
+def test_every_flight_and_a_campaign_share_one_compiled_loop_per_variant():
+    """The paper controller's flight, a landing, PX4's, INDI's, a re-planning flight with the residual
+    detector and a campaign of the paper's and of PX4's fly one compilation of each kernel per loop variant
+    (:mod:`hexfail_mj.core.features`: the paper's flight, every feature): constants passed between kernels
+    do not specialise them (numba made run_span(0, ...) and run_span(i, ...) two compilations of the loop,
+    desaturate five), and the two signatures of a kernel differ in the Features type alone. In a fresh
     process: other tests call kernels from Python with other argument types."""
     code = """
-        import importlib, pkgutil
+        import importlib, pkgutil, re
         import hexfail_mj.core as core
         from hexfail_mj.analysis.failures import parse_failures
         from hexfail_mj.sim.batch import run_batch
         from hexfail_mj.sim.campaign import CampaignConfig, draw_scenarios
         from hexfail_mj.core import jit
-        from hexfail_mj.core.batch_span import batch_span
+        from hexfail_mj.core.batch_span import batch_spans
         from hexfail_mj.core.loops import run_span
         from hexfail_mj.sim.flight import FlightConfig, fly
 
         fly(FlightConfig(failed=(1, 3, 5), at_s=0.1, duration_s=0.3))
+        fly(FlightConfig(failed=(1, 3, 5), at_s=0.1, duration_s=0.3, land=True, land_after_s=0.1))
         fly(FlightConfig(failed=(1,), controller="px4", at_s=0.1, duration_s=0.3))
+        fly(FlightConfig(failed=(1,), controller="indi", at_s=0.1, duration_s=0.3))
         fly(FlightConfig(failures=parse_failures("1@0.05:0.5,3@0.1"), detect="residual", duration_s=0.3))
         cfg = CampaignConfig(sets=((1, 3, 5),), runs=2, seed=0, duration_s=0.3, kill_window_s=(0.1, 0.2))
         run_batch(draw_scenarios(cfg), duration_s=0.3)
-        many = {}
+        run_batch(draw_scenarios(cfg), duration_s=0.3, controller="px4")
+        many, variants = {}, {}
         for m in pkgutil.iter_modules(core.__path__):
             mod = importlib.import_module(f"hexfail_mj.core.{m.name}")
             for name, v in vars(mod).items():
                 if isinstance(v, jit._Kernel) and v.py_func.__module__ == mod.__name__ and len(v.signatures) > 1:
                     many[f"{m.name}.{name}"] = len(v.signatures)
-        print(len(run_span.signatures), len(batch_span.signatures), many)
+                    variants[name] = len({re.sub(r"Features\\([^)]*\\)", "F", str(s)) for s in v.signatures})
+        print(len(run_span.signatures), [len(b.signatures) for b in batch_spans()], many["loops.run_span"],
+              set(variants.values()))
     """
     r = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == "1 1 {}"
+    assert r.stdout.strip() == "2 [1, 1] 2 {1}"
+
+
+def _mangled(fn) -> str:
+    """The start of numba's (Itanium) mangled name of the functions compiled from Python function ``fn``
+    (or of every function of module ``fn``)."""
+    dotted = fn.__name__ if isinstance(fn, type(os)) else f"{fn.__module__}.{fn.__qualname__}"
+    return "_ZN" + "".join(f"{len(p)}{p}" for p in dotted.split("."))
+
+
+def test_the_hot_kernels_are_inlined_into_the_compiled_loop():
+    """Every ``kernel(inline=True)`` is marked ``alwaysinline`` for LLVM, which inlines it into the loop:
+    the loop's code calls none of them (an out-of-line call passes each array of Runs field by field),
+    nor the selection of an optional part (:func:`hexfail_mj.core.features.when`), in both loop variants.
+    The marks are on the code that callers link, so they hold for kernels loaded from numba's cache too.
+    The control: the loop with every feature does call ``detect`` and ``sense``, ordinary kernels."""
+    from hexfail_mj.core import controllers, detector, features, indi, loops, paper_controller, reduce, sensors, step
+    from hexfail_mj.sim.flight import FlightConfig, fly
+
+    fly(FlightConfig(failed=(1, 3, 5), at_s=0.05, duration_s=0.1))
+    fly(FlightConfig(failed=(1,), controller="indi", at_s=0.05, duration_s=0.1))
+    inline = [
+        v.py_func
+        for mod in (controllers, indi, loops, paper_controller, reduce, step)
+        for v in vars(mod).values()
+        if isinstance(v, jit._Kernel) and v.py_func.__module__ == mod.__name__ and v._always_inline
+    ]
+    assert {f.__name__ for f in inline} >= {"control_step", "plant_step", "command_at", "measure", "indi_command_at"}
+    calls = {}
+    for sig, cres in loops.run_span.overloads.items():
+        plant = next(str(t) for t in sig if str(t).startswith("Plant("))
+        ir = str(cres.library._get_module_for_linking().get_function(cres.fndesc.mangled_name))
+        variant = "paper flight" if "Features(none x 5)" in plant else "every feature"
+        calls[variant] = re.findall(r"call [^@]*@(\S+)\(", ir)
+    assert sorted(calls) == ["every feature", "paper flight"]
+    for variant, names in calls.items():
+        for fn in inline:
+            assert not [c for c in names if c.startswith(_mangled(fn))], (variant, fn.__name__)
+        assert not [c for c in names if c.startswith(_mangled(features))], variant
+    for fn in (detector.detect, sensors.sense):
+        assert [c for c in calls["every feature"] if c.startswith(_mangled(fn))], fn.__name__
+        assert not [c for c in calls["paper flight"] if c.startswith(_mangled(fn))], fn.__name__
 
 
 def test_an_internal_kernel_called_from_python_gives_what_compiled_code_gets():

@@ -163,11 +163,11 @@ def code_digest() -> str:
 def process_info() -> dict:
     """Who flew a shard: ``host:pid``, and how many times this process compiled the campaign's kernel
     instead of loading it from numba's cache (0 when the cache was warm)."""
-    from ..core.batch_span import batch_span
+    from ..core.batch_span import batch_spans
 
     return {
         "worker": f"{socket.gethostname()}:{os.getpid()}",
-        "compiled": int(sum(batch_span.stats.cache_misses.values())),
+        "compiled": int(sum(sum(d.stats.cache_misses.values()) for d in batch_spans())),
         "code": code_digest(),
     }
 

@@ -19,6 +19,7 @@ run's state for the next command.
 
 from __future__ import annotations
 
+import types as pytypes
 from typing import NamedTuple
 
 import numba
@@ -26,12 +27,13 @@ import numpy as np
 from numba import types
 from numba.extending import intrinsic
 
+from .features import EVERY_FEATURE, PAPER_FLIGHT, Features
 from .jit import kernel
 from .libmujoco import mj_step1
 from .loops import NEEDS_PLAN, control_start, run_span
 from .packing import f64_view, fingerprint, load_word, pack, unpacker
 
-__all__ = ["Chunk", "NOT_RUN", "DATA_FIELDS", "batch_span_address", "pack_chunk"]
+__all__ = ["Chunk", "NOT_RUN", "DATA_FIELDS", "batch_span", "batch_spans", "batch_span_address", "pack_chunk"]
 
 #: ``reason`` of a run the last call did not fly (set by the caller before each call).
 NOT_RUN = -2
@@ -74,23 +76,15 @@ class Chunk(NamedTuple):
     start: bool = False
 
 
-_chunk_type: list = [None]  # the numba type batch_span is compiled for (set before it is)
-_unpack = unpacker(lambda: _chunk_type[0])
+# What the body below reads from its compilation's own globals (batch_span): the unpacking of the Chunk's words
+# and the fingerprint of the Chunk type that compilation is for.
+_unpack = _compiled_check = None
 
 
-@intrinsic
-def _compiled_check(typingctx):
-    """The fingerprint of the Chunk type this code is compiled for (a constant)."""
-
-    def codegen(context, builder, sig, args):
-        return context.get_constant(types.int64, fingerprint(_chunk_type[0]))
-
-    return types.int64(), codegen
-
-
-@kernel(python=True, c=True)  # MuJoCo's batch calls it from C
-def batch_span(m, d, sim, arg):
-    """Fly run ``sim`` (MuJoCo model ``m``, data ``d``) from step k[sim] to k1 of the Chunk at ``arg``."""
+def _batch_span(m, d, sim, arg):
+    """Fly run ``sim`` (MuJoCo model ``m``, data ``d``) from step k[sim] to k1 of the Chunk at ``arg``
+    (compiled once per :class:`~.features.Features` value, :func:`batch_span`; ``_unpack`` and
+    ``_compiled_check`` are that compilation's)."""
     if load_word(arg) != _compiled_check():  # packed for another type than this code's: do nothing
         return
     c = _unpack(arg)
@@ -114,6 +108,47 @@ def batch_span(m, d, sim, arg):
 
 
 _SIGNATURE = (types.intp, types.intp, types.int32, types.intp)  # mjfBatchFunc(m, d, sim, arg)
+_KERNELS: dict = {}  # Features value -> (its batch_span, the box of the Chunk type it is compiled for)
+
+
+def batch_span(features=PAPER_FLIGHT):
+    """The compiled ``batch_span(m, d, sim, arg)`` for chunks whose ``pl.features`` is ``features``.
+
+    Its C signature is MuJoCo's (``mjfBatchFunc``), the same for every Chunk,
+    so the Chunk's type is a constant of the compiled code: one dispatcher per
+    :class:`~.features.Features` value (cached under its own name), each with
+    its own unpacking of the words and fingerprint of the type.
+    """
+    made = _KERNELS.get(features)
+    if made is None:
+        box: list = [None]  # set by batch_span_address before a compilation
+
+        @intrinsic
+        def compiled_check(typingctx):
+            """The fingerprint of the Chunk type this code is compiled for (a constant)."""
+
+            def codegen(context, builder, sig, args):
+                return context.get_constant(types.int64, fingerprint(box[0]))
+
+            return types.int64(), codegen
+
+        fn = _batch_span
+        scope = dict(fn.__globals__, _unpack=unpacker(lambda: box[0]), _compiled_check=compiled_check)
+        clone = pytypes.FunctionType(fn.__code__, scope, "batch_span", fn.__defaults__, fn.__closure__)
+        name = (
+            "paper_flight"
+            if features == PAPER_FLIGHT
+            else "_".join(f for f, v in zip(Features._fields, features, strict=True) if v is not None)
+        )
+        clone.__qualname__ = f"batch_span__{name}"  # its own cache files
+        clone.__module__, clone.__doc__ = fn.__module__, fn.__doc__
+        made = _KERNELS[features] = (kernel(clone, python=True, c=True), box)  # MuJoCo's batch calls it from C
+    return made[0]
+
+
+def batch_spans() -> list:
+    """:func:`batch_span` of both :class:`~.features.Features` values (for a look at the cache)."""
+    return [batch_span(f) for f in (PAPER_FLIGHT, EVERY_FEATURE)]
 
 
 def pack_chunk(chunk: Chunk, ty=None) -> np.ndarray:
@@ -126,7 +161,8 @@ def pack_chunk(chunk: Chunk, ty=None) -> np.ndarray:
 
 def batch_span_address(chunk: Chunk) -> int:
     """The C address of :func:`batch_span` compiled (or loaded from the cache) for chunks of ``chunk``'s type."""
-    _chunk_type[0] = numba.typeof(chunk)
-    batch_span.compile(_SIGNATURE)
-    cres = batch_span.overloads[_SIGNATURE]
+    disp = batch_span(chunk.pl.features)
+    _KERNELS[chunk.pl.features][1][0] = numba.typeof(chunk)
+    disp.compile(_SIGNATURE)
+    cres = disp.overloads[_SIGNATURE]
     return cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)

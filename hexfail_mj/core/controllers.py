@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 
+from .features import when
 from .indi import indi_command_at
 from .jit import kernel
 from .paper_controller import lqr_wrench, paper_command_at
@@ -63,15 +64,20 @@ def external_command(omega, wr):
         wr[i] = math.sqrt(w) if w >= 0.0 else -1.0
 
 
+_indi = when("indi", indi_command_at, False)
+_px4 = when("px4", px4_command_at, False)
+
+
 @kernel(inline=True)
-def command_at(tab, c, x, sp, cos_psi, sin_psi, wr, om, st):
+def command_at(features, tab, c, x, sp, cos_psi, sin_psi, wr, om, st):
     """The controller's unclipped Omega_r of configuration c about the setpoint sp (4,) into wr; True
     when it will be clipped. om (n,): the produced rotor speeds [rad/s] (the actuator-aware gain's input);
-    st: the run's controller state (``Runs.ctl[i]``; INDI's filters)."""
+    st: the run's controller state (``Runs.ctl[i]``; INDI's filters); features: the parts the loop is
+    compiled with (``Plant.features``, :mod:`.features`: INDI's and PX4's commands only where compiled in)."""
     if tab.kind == INDI:
-        return indi_command_at(tab, c, x, sp, cos_psi, sin_psi, wr, om, st)
+        return _indi(features, tab, c, x, sp, cos_psi, sin_psi, wr, om, st)
     if tab.kind == PX4:
-        return px4_command_at(tab, c, x, sp, cos_psi, sin_psi, wr, om)
+        return _px4(features, tab, c, x, sp, cos_psi, sin_psi, wr, om)
     if tab.kind == EXTERNAL:
         wmax = tab.omega_r_max
         saturated = False

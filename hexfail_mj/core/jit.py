@@ -21,7 +21,7 @@ was one compiled call over all runs).
 
 Compile time (``python -m hexfail_mj.bench``, ``compile_s``; ``make install``
 compiles into the cache beforehand, :mod:`hexfail_mj.precompile`) goes with
-the amount of code numba lowers and LLVM optimises, and three things
+the amount of code numba lowers and LLVM optimises, and five things
 multiplied it: every kernel's CPython wrapper, which unboxes each array of a
 NamedTuple argument (kernels called only from compiled code now have none:
 ``kernel(python=True)`` marks the entry points); numba's specialisation of a
@@ -29,8 +29,12 @@ callee on each constant argument (``run_span(0, ...)`` and ``run_span(i, ...)``
 were two compilations of the whole loop; :class:`_Kernel` types calls by the
 arguments' types); and one entry point per kind of flight (``fly_loop`` and
 ``fly_span`` each linked and compiled the whole loop again: they are Python
-functions around :func:`~hexfail_mj.core.loops.run_span` now). Two processes
-compiling at once take turns (:func:`cache_lock`).
+functions around :func:`~hexfail_mj.core.loops.run_span` now); numba's
+inlining in its IR, which copies the variable scope once per block of every
+inlined call (LLVM inlines them now, see :func:`kernel`); and every optional
+part of the control step compiled into every flight (:mod:`.features`: the
+paper's flight is a loop of its own). Two processes compiling at once take
+turns (:func:`cache_lock`).
 """
 
 from __future__ import annotations
@@ -212,30 +216,46 @@ def kernel(fn=None, *, inline: bool = False, python: bool = False, c: bool = Fal
     return _compile(fn, inline, wrappers=python, cls=None if python else _Internal, c=c)
 
 
-def _cached_on_disk(dispatcher) -> bool:
+def _cached_on_disk(dispatcher, like=None) -> bool:
     """Whether numba's on-disk cache holds a valid compilation of ``dispatcher`` (private API:
-    when it cannot tell, it answers True)."""
+    when it cannot tell, it answers True); ``like``: one whose arguments include a value of
+    ``like``'s numba type."""
     try:
-        return bool(dispatcher._cache._cache_file._load_index())
+        index = dispatcher._cache._cache_file._load_index()
     except Exception:  # noqa: BLE001 - numba internals differ between versions
         return True
+    if like is None:
+        return bool(index)
+    ty = numba.typeof(like)
+    return any(ty in key[0] for key in index)
+
+
+def _compiled(dispatcher, like=None) -> bool:
+    """Whether ``dispatcher`` has a compilation (for arguments that include ``like``'s type) in this
+    process or in the cache."""
+    if like is None:
+        return bool(dispatcher.signatures) or _cached_on_disk(dispatcher)
+    ty = numba.typeof(like)
+    return any(ty in sig for sig in dispatcher.signatures) or _cached_on_disk(dispatcher, like)
 
 
 _announced = False
 
 
-def announce_compile(*dispatchers) -> None:
+def announce_compile(dispatcher, like=None) -> None:
     """Print one line on stderr before the first compilation of the core in this installation.
 
-    Compiling takes some seconds (measured by ``python -m hexfail_mj.bench``);
-    later processes load the machine code from numba's cache.
+    ``like``: an argument whose numba type the compilation must have been made for (the flight's
+    ``Plant``: :mod:`.features` makes two compilations of the loop). Compiling takes some seconds
+    (measured by ``python -m hexfail_mj.bench``); later processes load the machine code from numba's
+    cache.
     """
     global _announced
-    if _announced or all(d.signatures or _cached_on_disk(d) for d in dispatchers):
+    if _announced or _compiled(dispatcher, like):
         return
     _announced = True
     sys.stderr.write(
-        "hexfail_mj: compiling the flight core once (about half a minute; make install does it beforehand); "
+        "hexfail_mj: compiling the flight core once (15-35 s; make install does it beforehand); "
         "later runs load it from the cache\n"
     )
     sys.stderr.flush()

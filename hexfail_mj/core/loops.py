@@ -16,15 +16,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .detector import detect
 from .jit import kernel
 from .landing import setpoint_now
 from .libmujoco import forward as _forward
 from .libmujoco import mj_step, mj_step1, mj_step2
 from .reduce import accumulate
-from .sensors import imu_sample, sense
+from .sensors import imu_sample
 from .state import paper_state, rotation
-from .step import apply_events, control_step, end_reason, plant_step
+from .step import apply_events, control_step, detect_if, end_reason, plant_step, sense_if
 from .touchdown import landing_end
 
 __all__ = ["Measure", "Record", "fly_loop", "fly_span", "run_span", "span_start", "control_start", "NEEDS_PLAN"]
@@ -184,10 +183,10 @@ def control_start(i, k, pl, runs, qpos, qvel, ctrlrange, act, hover):
     setpoint_now(i, k, pl.dt, hover, runs)
     if det.k_last[i] != k:  # this step's sample is not taken yet
         if pl.sensors.on:
-            sense(i, k, pl.sensors, pl.every, pl.period, runs, qvel, R, x)
+            sense_if(pl.features, i, k, pl.sensors, pl.every, pl.period, runs, qvel, R, x)
         else:
             imu_sample(i, k, pl.sensors, pl.period, runs, qvel, R)  # the true rates and specific force
-        if det.on[i] and detect(i, k, det, runs.imu[i], runs.omega_cmd[i], pl.period):
+        if det.on[i] and detect_if(pl.features, i, k, det, runs.imu[i], runs.omega_cmd[i], pl.period):
             runs.plan_req[i] = 1
         det.k_last[i] = k  # control_step at k: no second sample, no second detector update
         if runs.plan_req[i]:

@@ -36,7 +36,7 @@ def fingerprint(ty) -> int:
 
 
 def pack(obj, ty) -> np.ndarray:
-    """The words of ``obj`` (NamedTuples, tuples, arrays, ints, floats, bools) of numba type ``ty``;
+    """The words of ``obj`` (NamedTuples, tuples, arrays, ints, floats, bools, None) of numba type ``ty``;
     TypeError for an array whose dtype, dimensions or contiguity is not the type's."""
     out: list[int] = []
     _pack(obj, ty, out)
@@ -60,6 +60,8 @@ def _pack(obj, ty, out: list) -> None:
         out.append(int(np.float64(obj).view(np.int64)))
     elif isinstance(ty, (types.Integer, types.Boolean)):
         out.append(int(obj))
+    elif isinstance(ty, types.NoneType):  # no words (Plant.features: a part left out)
+        pass
     else:
         raise TypeError(f"cannot pack a {ty}")
 
@@ -84,6 +86,8 @@ def _build(context, builder, ty, base, pos: int):
         itemsize = context.get_constant(types.intp, context.get_abi_sizeof(context.get_data_type(ty.dtype)))
         populate_array(ary, data=data, shape=shape, strides=strides, itemsize=itemsize, meminfo=None)
         return ary._getvalue(), pos + 1 + 2 * ty.ndim
+    if isinstance(ty, types.NoneType):
+        return context.get_dummy_value(), pos
     w = word(pos)
     if isinstance(ty, types.Boolean):
         return builder.icmp_unsigned("!=", w, ir.Constant(_I64, 0)), pos + 1

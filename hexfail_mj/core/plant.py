@@ -39,6 +39,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .features import PAPER_FLIGHT, Features
 from .jit import kernel
 from .sensors import SENSORS_OFF, SensorModel
 
@@ -57,7 +58,8 @@ class Plant(NamedTuple):
     sensors : the sensor model (:mod:`.sensors`; off: the controller reads the true state);
     turbulent : the runs' gusts are stepped (:mod:`.wind`);
     ge_radius : rotor radius of the ground effect [m] (0: off); ge_offset : height of the rotor
-    plane above the centre of mass [m].
+    plane above the centre of mass [m]; features : the optional parts the loop is compiled with
+    (:mod:`.features`; :func:`~.features.features_for` chooses them).
     """
 
     b: np.ndarray
@@ -76,6 +78,7 @@ class Plant(NamedTuple):
     turbulent: bool = False
     ge_radius: float = 0.0
     ge_offset: float = 0.0
+    features: Features = PAPER_FLIGHT
 
 
 def plant_constants(p, dt: float, every: int) -> Plant:

@@ -34,6 +34,7 @@ import numpy as np
 
 from .controllers import command_at
 from .detector import Detector, detect, new_detector
+from .features import when
 from .indi import state_size
 from .jit import kernel
 from .landing import TD_SIZE, setpoint_now
@@ -202,6 +203,14 @@ def new_runs(events, omega0, spin, dist_frd, detector=None) -> Runs:
     )
 
 
+#: The residual detector, its IMU sample, the sensor model and the turbulence, where the loop is compiled with them
+#: (:mod:`.features`).
+detect_if = when("residual", detect, False)
+imu_sample_if = when("residual", imu_sample)
+sense_if = when("sensors", sense)
+gust_step_if = when("turbulence", gust_step)
+
+
 @kernel
 def apply_events(i, k, spin, runs, ctrlrange, act):
     """Apply run i's events due at step k (ctrlrange: the run's actuator ranges, (nu, 2))."""
@@ -253,7 +262,7 @@ def control_step(i, k, tab, pl, runs, qpos, qvel, ctrlrange, act):
     fresh = runs.det.k_last[i] != k  # a step resumed after a plan has its sample already
     if pl.sensors.on:  # the controller reads the estimate from noisy sensors
         if fresh:
-            sense(i, k, pl.sensors, pl.every, pl.period, runs, qvel, R, x)
+            sense_if(pl.features, i, k, pl.sensors, pl.every, pl.period, runs, qvel, R, x)
         xc = runs.xhat[i]
         cos_psi, sin_psi = math.cos(xc[5]), math.sin(xc[5])
     else:
@@ -263,12 +272,12 @@ def control_step(i, k, tab, pl, runs, qpos, qvel, ctrlrange, act):
         h = math.sqrt(R[0, 0] * R[0, 0] + R[1, 0] * R[1, 0])
         cos_psi, sin_psi = (R[0, 0] / h, -R[1, 0] / h) if h > 0.0 else (math.cos(x[5]), math.sin(x[5]))
         if fresh and runs.det.on[i]:
-            imu_sample(i, k, pl.sensors, pl.period, runs, qvel, R)  # true rates and specific force
-    if runs.det.on[i] and detect(i, k, runs.det, runs.imu[i], omega_cmd, pl.period):
+            imu_sample_if(pl.features, i, k, pl.sensors, pl.period, runs, qvel, R)  # true rates, specific force
+    if runs.det.on[i] and detect_if(pl.features, i, k, runs.det, runs.imu[i], omega_cmd, pl.period):
         runs.plan_req[i] = 1
         return False
-    runs.saturated[i] = command_at(tab, runs.config[i], xc, runs.sp[i], cos_psi, sin_psi, wr, runs.omega[i],
-                                     runs.ctl[i])  # fmt: skip
+    runs.saturated[i] = command_at(pl.features, tab, runs.config[i], xc, runs.sp[i], cos_psi, sin_psi, wr,
+                                   runs.omega[i], runs.ctl[i])  # fmt: skip
     if tab.residual.shape[0] and add_residual(wr, tab.residual, tab.omega_r_max):  # a Gym agent's correction
         runs.saturated[i] = True
     clipped_speeds(wr, tab.omega_r_max, omega_cmd)
@@ -298,7 +307,7 @@ def plant_step(i, pl, runs, qvel, ctrl, xfrc, act):
             ctrl[act[j]] = pl.b[j] * ge * om[j] * om[j] * eff[j]
         wR = spin_sum(pl.spin, om)
     if pl.turbulent:
-        gust_step(i, runs)
+        gust_step_if(pl.features, i, runs)
     w_prev = runs.w_prev[i]
     body_wrench(pl, runs.R[i], qvel, runs.air[i], wR, runs.wR_dot[i], w_prev, runs.dist[i], xfrc)
     for a in range(3):

@@ -38,7 +38,7 @@ from .frames import mujoco_state
 from .mjbatch import CBatch, data_offsets
 from .model import BODY, free_joint_dofs, load_model, rotor_ids
 from .replan import Planner, core_events, failure_list, take_detection
-from .runs import RunSpec, core_inputs
+from .runs import RunSpec, core_inputs, with_features
 
 __all__ = ["Scenario", "Conditions", "BatchResult", "run_batch"]
 
@@ -331,9 +331,10 @@ def run_batch(
     specs = _run_specs(scenarios, events, models, cond, detect_delay_s, duration_s, dt)
     pl, runs, me = core_inputs(p, dt, 1, healthy.omega_r_bar**2, specs, setpoint, duration_s, altitude_m,
                                cond.noise, cond.ground_effect)  # fmt: skip
+    pl = with_features(pl, tab, runs)
     shared = (tab, pl, runs, me, n_steps, planner, models)
     engine = _Engine(model, scenarios, setpoint, threads, shared)
-    announce_compile(batch_span)
+    announce_compile(batch_span(pl.features))
     clipped = None
     with timers_off():
         if python:

@@ -52,7 +52,7 @@ class Spans:
         self.head = (fs.model._address, fs.data._address, fs.split)
         tab, pl, runs, me, rec, qpos, qvel, ctrl, xfrc, ctrlrange, act, sensordata, legs = fs.tail
         self._start_args = (pl, runs, qpos, qvel, ctrlrange, act, tab.setpoint)
-        announce_compile(run_span)
+        announce_compile(run_span, like=fs.tail[1])
         self._span = entry_point(run_span, 0, *self.head, 0, 1, fs.n_steps, 0, *fs.tail)
         self._start = entry_point(span_start, 0, *self._start_args)
         self._command = entry_point(external_command, np.zeros(runs.wr.shape[1]), runs.wr[0])

@@ -62,7 +62,7 @@ from .frames import mujoco_state, paper_states
 from .model import free_joint_dofs, load_model, rotor_ids
 from .noise import NoiseFileError, NoiseModel
 from .replan import Planner, core_events, failure_list
-from .runs import RunSpec, core_inputs
+from .runs import RunSpec, core_inputs, with_features
 
 __all__ = [
     "FlightConfig",
@@ -657,7 +657,7 @@ def fly(cfg: FlightConfig, K: np.ndarray | None = None, model: mujoco.MjModel | 
     fs = prepare_flight(cfg, K, model)
     t0 = time.perf_counter()
     if is_builtin(cfg.controller):  # compiled: paper, px4, none, indi
-        announce_compile(run_span)
+        announce_compile(run_span, like=fs.tail[1])
         head = (fs.model._address, fs.data._address, fs.split)
         with timers_off():
             j, reason, steps = fly_loop(*head, fs.n_steps, *fs.tail)
@@ -783,6 +783,7 @@ def prepare_flight(
     )
     tab = controller_tables("external" if external else cfg.controller, configs, p,
                             cfg.px4_airmode, K_omega, 1.0 / (every * dt))  # fmt: skip
+    pl = with_features(pl, tab, runs)
     tail = (
         tab, pl, runs, me, rec, data.qpos, data.qvel, data.ctrl, data.qfrc_applied[free_joint_dofs(model)],
         model.actuator_ctrlrange,

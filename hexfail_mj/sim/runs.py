@@ -14,13 +14,14 @@ import dataclasses
 import numpy as np
 
 from ..core.detector import detector_constants, new_detector
+from ..core.features import features_for
 from ..core.loops import Measure
 from ..core.plant import plant_constants
 from ..core.reduce import new_accumulators, reduction_windows
 from ..core.step import new_runs
 from .environment import Environment, configure_plant, configure_run
 
-__all__ = ["RunSpec", "core_inputs"]
+__all__ = ["RunSpec", "core_inputs", "with_features"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,3 +61,12 @@ def core_inputs(p, dt: float, every: int, omega_hover, specs, setpoint, duration
         setpoint=setpoint,
     )
     return pl, runs, me
+
+
+def with_features(pl, tab, runs):
+    """``pl`` with the optional parts the loop of controller tables ``tab`` and ``runs`` needs
+    (:func:`hexfail_mj.core.features.features_for`: the controller's kind, the residual detector on a
+    run, the sensor model, the turbulence)."""
+    return pl._replace(
+        features=features_for(int(tab.kind), bool(runs.det.on.any()), bool(pl.sensors.on), bool(pl.turbulent))
+    )
