@@ -200,3 +200,31 @@ def test_two_processes_compiling_at_once_leave_a_cache_both_signatures_load_from
     out, err = p.communicate(timeout=600)
     assert p.returncode == 0, err
     assert out.split() == ["12.0", "12.0", "0", "2"]
+
+
+def test_the_paper_flights_loop_flies_as_the_loop_with_every_feature():
+    """The loop compiled without the optional parts (:data:`~hexfail_mj.core.features.PAPER_FLIGHT`) is the
+    loop with every part for a flight that uses none of them: the same record, bit for bit (a landing in
+    wind, with lagged rotors and a disturbance torque, so that every part the paper's flight keeps runs,
+    to the touchdown)."""
+    from hexfail_mj.analysis.profiles import profile
+    from hexfail_mj.core.features import EVERY_FEATURE, PAPER_FLIGHT
+    from hexfail_mj.core.loops import fly_loop
+    from hexfail_mj.sim.flight import FlightConfig, finish_flight, prepare_flight
+
+    cfg = FlightConfig(failed=(1, 3, 5), at_s=0.2, duration_s=6.0, land=True, land_after_s=0.2,
+                       wind_ned_m_s=(2.0, -1.0, 0.0), disturbance_torque_nm=(0.0, 0.0, 0.01),
+                       airframe=profile("realistic"))  # fmt: skip
+    records, features = [], []
+    for forced in (None, EVERY_FEATURE):
+        fs = prepare_flight(cfg)
+        if forced is not None:
+            fs.tail = (fs.tail[0], fs.tail[1]._replace(features=forced)) + fs.tail[2:]
+        features.append(fs.tail[1].features)
+        j, reason, steps = fly_loop(fs.model._address, fs.data._address, fs.split, fs.n_steps, *fs.tail)
+        records.append(finish_flight(fs, j, reason, steps))
+    assert features == [PAPER_FLIGHT, EVERY_FEATURE]
+    a, b = records
+    assert a.end_reason == b.end_reason and np.isfinite(a.touchdown).all()  # it touched down
+    for name in ("t_s", "x", "omega", "omega_cmd", "acc", "touchdown"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
