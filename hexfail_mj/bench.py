@@ -47,7 +47,7 @@ __all__ = ["main", "build_parser"]
 PROG = "python -m hexfail_mj.bench"
 
 
-def compile_and_startup(cache_dir=None, stderr: list | None = None) -> dict:
+def compile_and_startup(cache_dir=None, stderr: list | None = None, entry_points: bool = True) -> dict:
     """The core's compile time (a cold numba cache, in fresh processes) and a warm start.
 
     ``startup_s``: a whole ``fly --duration 1`` process with the cache warm, as
@@ -62,7 +62,9 @@ def compile_and_startup(cache_dir=None, stderr: list | None = None) -> dict:
     hexfail_mj.precompile``'s time for it less the same with the cache warm.
 
     ``cache_dir``: the empty folder to use as numba's cache (default: a temporary one, removed after);
-    ``stderr``: a list that receives the cold and then the warm ``fly`` process's stderr.
+    ``stderr``: a list that receives the cold and then the warm ``fly`` process's stderr;
+    ``entry_points=False`` (``bench --quick``): ``fly``'s alone, without the precompile runs (they
+    compile both loops and both campaign kernels: most of a minute).
     """
     import subprocess
 
@@ -84,7 +86,7 @@ def compile_and_startup(cache_dir=None, stderr: list | None = None) -> dict:
         env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir) if cache_dir is not None else tmp}
         cold = timed(env)
         warm = timed(env)
-        first, again = precompiled(env), precompiled(env)
+        first, again = (precompiled(env), precompiled(env)) if entry_points else ({}, {})
     compile_s = {"fly": cold - warm}
     compile_s.update({k: first[k]["compile_s"] - again[k]["compile_s"] for k in first if k != "fly"})
     return {"compile_s": compile_s, "startup_s": warm, "cold_fly_s": cold, "cold_vs_warm": cold / warm}
@@ -257,7 +259,8 @@ def build_parser() -> ArgumentParser:
     ap = ArgumentParser(prog=PROG, description="Speed figures of hexfail_mj.")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--repeats", type=int, default=5, help="repeats per figure (median; default 5)")
-    ap.add_argument("--quick", action="store_true", help="fewer repeats and smaller campaigns")
+    ap.add_argument("--quick", action="store_true",
+                    help="fewer repeats and smaller campaigns; of the cold start, fly's alone")  # fmt: skip
     return ap
 
 
@@ -275,7 +278,7 @@ def _main(argv) -> int:
     res = closed_loop(reps)
     res["closed_loop_octo"] = closed_loop(reps, "octo-x", (1, 2))
     res["closed_loop_controllers"] = controller_loops(reps)
-    res.update(compile_and_startup())
+    res.update(compile_and_startup(entry_points=not args.quick))
     res["campaign"] = campaign((32, 64) if args.quick else (256, 1024), max(1, reps // 2 + 1))
     res["campaign_octo"] = campaign((32,) if args.quick else (256,), max(1, reps // 2 + 1), 2.0, "octo-x", (1, 2))
     res["user_campaign"] = user_campaign(16 if args.quick else 256, max(1, reps // 2 + 1))
@@ -307,12 +310,16 @@ def _main(argv) -> int:
         f"+ {res['flight_setup_ms']:.1f} ms set-up per flight (re-trim, allocation, model, record)"
     )
     cs = res["compile_s"]
+    more = (
+        f", then a re-planning flight {cs['replan']:.1f} s (every feature), a campaign {cs['campaign']:.1f} s and one "
+        f"with every feature {cs['campaign_every_feature']:.1f} s"
+        if "replan" in cs
+        else ""
+    )
     print(
         f"start-up    : fly --duration 1 in {res['startup_s']:.2f} s with numba's cache warm, "
         f"{res['cold_fly_s']:.1f} s with an empty one ({res['cold_vs_warm']:.1f}x; target <= 6x); compiling adds: "
-        f"fly {cs['fly']:.1f} s, then a re-planning flight {cs['replan']:.1f} s (every feature), a campaign "
-        f"{cs['campaign']:.1f} s and one with every feature {cs['campaign_every_feature']:.1f} s "
-        "(make install compiles them all)"
+        f"fly {cs['fly']:.1f} s{more} (make install compiles them all)"
     )
     for c in res["campaign"] + res["campaign_octo"]:
         print(

@@ -51,7 +51,7 @@ FIRST = (
     "test_actuator_lqr.py::test_critical_spin_rate_of_both_designs",
     "test_env.py::test_check_env_passes",
     "test_compile.py::test_two_processes_compiling_at_once_leave_a_cache_both_signatures_load_from",
-    "test_compile.py::test_every_flight_and_a_campaign_share_one_compiled_loop",
+    "test_compile.py::test_every_flight_and_a_campaign_share_one_compiled_loop_per_variant",
     "test_multirotor.py::test_symmetry_group_equals_brute_force",
     "test_viewer.py::test_viewer_starts_and_steps_under_xvfb",
 )

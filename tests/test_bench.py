@@ -13,7 +13,9 @@ def test_bench_quick_json_shape(capsys, monkeypatch, tmp_path):
     both (each costs a minute on a loaded machine), so the bench's is flown in a folder seen here."""
     said = []
     cold_start = bench.compile_and_startup
-    monkeypatch.setattr(bench, "compile_and_startup", lambda: cold_start(cache_dir=tmp_path / "cache", stderr=said))
+    monkeypatch.setattr(
+        bench, "compile_and_startup", lambda **kw: cold_start(cache_dir=tmp_path / "cache", stderr=said, **kw)
+    )
     assert main(["--quick", "--json"]) == 0  # its fly processes exit 0 (a failed one raises)
     first, second = said
     assert "compiling the flight core once" in first
@@ -46,10 +48,27 @@ def test_bench_quick_json_shape(capsys, monkeypatch, tmp_path):
     assert u["n_runs"] == 16 and set(u["step_us"]) == {"paper", "per_run", "batched"}
     assert {"per_run_vs_paper", "batched_vs_paper", "per_run_vs_batched"} <= set(u)
     assert out["video"]["frames"] == 301 and all(v > 0 for v in out["video"].values())
-    assert set(out["compile_s"]) == {"fly", "replan", "campaign", "campaign_every_feature"} and out["startup_s"] > 0
+    assert set(out["compile_s"]) == {"fly"} and out["startup_s"] > 0  # --quick: fly's cold start alone
     assert {"cold_fly_s", "cold_vs_warm"} <= set(out)
 
 
 def test_bench_bad_input(capsys):
     assert main(["--repeats", "0"]) == 2
     assert "--repeats must be >= 1" in capsys.readouterr().err
+
+
+def test_precompile_reports_every_entry_point_and_a_second_run_compiles_nothing():
+    """``python -m hexfail_mj.precompile --json`` (what ``bench`` times per entry point, ``compile_s``):
+    both loops of :mod:`hexfail_mj.core.features` and both campaign kernels; run again, everything loads
+    from numba's cache (in the suite's cache, warm after ``make install``: the first run compiles
+    nothing either, a fresh checkout's compiles them)."""
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "hexfail_mj.precompile", "--json"]
+    runs = [subprocess.run(cmd, capture_output=True, text=True, timeout=900) for _ in range(2)]
+    assert [r.returncode for r in runs] == [0, 0], runs[0].stderr
+    first, again = (json.loads(r.stdout) for r in runs)
+    assert list(first) == ["fly", "replan", "campaign", "campaign_every_feature"]
+    assert not any(v["compiled"] for v in again.values())
+    assert "loading the flight core from numba's cache" in runs[1].stderr
