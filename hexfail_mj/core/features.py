@@ -1,23 +1,24 @@
 """Which optional parts of the control step a flight loop is compiled with.
 
 The loop (:func:`~hexfail_mj.core.loops.run_span`) has parts that most
-flights never run: INDI's and PX4's commands, the residual detector and the
-sensor model. Compiled into every flight they were more than half of a first
-flight's compile (``python -m hexfail_mj.bench``, ``compile_s``: 37 s for
-every part against 16 s for the paper's flight alone, on an idle core). The
-loop is therefore compiled for a :class:`Features` value carried in
-``Plant.features``: each field is ``None`` (left out: numba types the call as
-a constant) or ``1`` (compiled in), so the two values are two numba types and
-two compilations, each cached on its own.
+flights never run: INDI's and PX4's commands, the residual detector, the
+sensor model and the Dryden turbulence. Compiled into every flight they were
+about half of a first flight's compile (``python -m hexfail_mj.bench``: 33 s
+with every part, 17.5 s for the paper's flight alone, on an idle 2-core
+machine; docs/development.md, "The cold start"). The loop is therefore
+compiled for a :class:`Features` value carried in ``Plant.features``: each
+field is ``None`` (left out: :func:`when` types the call as a constant) or
+``1`` (compiled in), so that each value is a numba type of its own and a
+compilation of its own, each cached on its own.
 
-There are two: :data:`PAPER_FLIGHT` (the paper's management, PX4-free,
-learning of failures from the oracle or never, reading the true state; every
-environment: landing, wind, turbulence, lag, ground effect) and
+There are two values: :data:`PAPER_FLIGHT` (the paper's management, or none,
+or a Python controller; learning of failures from the oracle or never; the
+true state; the landing, steady wind, lag and ground effect) and
 :data:`EVERY_FEATURE`. A flight that needs any part flies the second, so that
-at most two compilations serve every flight (``make install`` makes both),
-rather than one per combination of parts. :func:`features_for` chooses from
-the flight's own tables, so a flight cannot fly a loop that lacks a part it
-uses.
+two compilations serve every flight (``make install`` makes both), not one
+per combination of parts. :func:`features_for` chooses from the flight's own
+tables (:func:`hexfail_mj.sim.runs.with_features`), so a flight cannot fly a
+loop that lacks a part it uses.
 """
 
 from __future__ import annotations
