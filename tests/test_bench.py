@@ -69,6 +69,7 @@ def test_precompile_reports_every_entry_point_and_a_second_run_compiles_nothing(
     runs = [subprocess.run(cmd, capture_output=True, text=True, timeout=900) for _ in range(2)]
     assert [r.returncode for r in runs] == [0, 0], runs[0].stderr
     first, again = (json.loads(r.stdout) for r in runs)
-    assert list(first) == ["fly", "replan", "campaign", "campaign_every_feature"]
+    assert list(first) == ["fly", "replan", "python_controller", "python_controller_noise", "eom_command", "campaign",
+                           "campaign_every_feature"]
     assert not any(v["compiled"] for v in again.values())
     assert "loading the flight core from numba's cache" in runs[1].stderr
