@@ -228,3 +228,21 @@ def test_the_paper_flights_loop_flies_as_the_loop_with_every_feature():
     assert a.end_reason == b.end_reason and np.isfinite(a.touchdown).all()  # it touched down
     for name in ("t_s", "x", "omega", "omega_cmd", "acc", "touchdown"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_a_loop_that_lacks_a_part_the_flight_uses_raises():
+    """Plant.features must come from features_for: a flight with sensor noise flown by the paper flight's
+    loop (compiled without the sensor model) stops with RuntimeError naming the part, rather than fly the
+    true state."""
+    import pytest
+
+    from hexfail_mj.core.features import PAPER_FLIGHT
+    from hexfail_mj.core.loops import fly_loop
+    from hexfail_mj.sim.flight import FlightConfig, prepare_flight
+    from hexfail_mj.sim.noise import load_noise
+
+    fs = prepare_flight(FlightConfig(failed=(1,), at_s=0.05, duration_s=0.1, noise=load_noise("default")))
+    assert fs.tail[1].features != PAPER_FLIGHT
+    fs.tail = (fs.tail[0], fs.tail[1]._replace(features=PAPER_FLIGHT)) + fs.tail[2:]
+    with pytest.raises(RuntimeError, match=r"^sense: this flight loop is compiled without sensors"):
+        fly_loop(fs.model._address, fs.data._address, fs.split, fs.n_steps, *fs.tail)

@@ -26,6 +26,7 @@ from __future__ import annotations
 import inspect
 from typing import NamedTuple
 
+import numpy as np
 from numba import types
 from numba.extending import overload
 
@@ -61,20 +62,25 @@ def when(feature: str, fn, otherwise=None):
     """A call of kernel ``fn`` for compiled code, made where the loop is compiled with ``feature``.
 
     ``when("residual", detect, False)(pl.features, *args)`` is ``detect(*args)`` in a loop compiled
-    with the residual detector, and the constant ``False`` in one without: numba then types and lowers
-    none of ``detect``. The caller guards the call with the run-time condition as before (the
-    detector on for this run): ``features`` only decides what is compiled.
+    with the residual detector; in one without, numba types and lowers none of ``detect``. The caller
+    guards the call with the run-time condition as before (the detector on for this run): ``features``
+    only decides what is compiled, and a loop that reaches a part it lacks (a ``Plant.features`` not
+    from :func:`features_for`) raises RuntimeError rather than fly without it. ``otherwise``: the value
+    that typing sees there, of the type ``fn`` returns.
     """
     index = Features._fields.index(feature)
     # numba's inliner and overload typing take no *args: the stub, its typing and both implementations
     # spelt out with fn's parameters
     params = ", ".join(inspect.signature(fn.py_func).parameters)
     name = f"{fn.__name__}_when_{feature}"
-    scope = {"fn": fn, "otherwise": otherwise, "index": index, "NoneType": types.NoneType}
+    message = f"{fn.__name__}: this flight loop is compiled without {feature} (hexfail_mj.core.features)"
+    scope = {"fn": fn, "otherwise": otherwise, "index": index, "NoneType": types.NoneType, "message": message}
+    scope["REACHED"] = np.ones(1, dtype=np.bool_)  # a condition typing cannot fold: off returns otherwise's type
     exec(  # noqa: S102 - text made here from fn's parameter names
         f"def {name}(features, {params}):\n    raise TypeError('{name} is called from compiled code only')\n"
         f"def on(features, {params}):\n    return fn({params})\n"
-        f"def off(features, {params}):\n    return otherwise\n"
+        f"def off(features, {params}):\n    if REACHED[0]:\n        raise RuntimeError(message)\n"
+        "    return otherwise\n"
         f"def select(features, {params}):\n    return off if isinstance(features.types[index], NoneType) else on\n",
         scope,
     )
