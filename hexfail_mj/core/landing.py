@@ -32,11 +32,11 @@ TD_SIZE = 6
 
 
 @kernel
-def setpoint_now(i, k, dt, hover, runs):
-    """runs.sp[i] = the hover setpoint (4,), its altitude descending once run i's landing started."""
-    sp = runs.sp[i]
+def setpoint_now(k, dt, hover, sp, land_step, descent):
+    """sp (4,) = the hover setpoint (4,), its altitude descending once a run's landing started at
+    ``land_step`` at ``descent`` [m/s] (a run's ``Runs.sp[i]``, ``land_step[i]``, ``descent[i]``: a kernel
+    given the whole Runs compiles three times slower, numba passing each of its arrays)."""
     for a in range(4):
         sp[a] = hover[a]
-    ls = runs.land_step[i]
-    if k >= ls:
-        sp[2] = hover[2] + runs.descent[i] * ((k - ls) * dt)
+    if k >= land_step:
+        sp[2] = hover[2] + descent * ((k - land_step) * dt)

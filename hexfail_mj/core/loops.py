@@ -72,8 +72,9 @@ def measure(i, k, dt, runs, me, cos_tilt):
 
 
 @kernel
-def record(j, i, runs, qpos, qvel, rec):
-    """Row j of a flight's record, if it has that row: MuJoCo's pose and velocity, and run i's sample."""
+def record(j, omega_cmd, omega, saturated, qpos, qvel, rec):
+    """Row j of a flight's record, if it has that row: MuJoCo's pose and velocity, and a run's sample
+    (its ``Runs.omega_cmd[i]``, ``omega[i]``, ``saturated[i]``)."""
     if j >= rec.q.shape[0]:  # a campaign's runs keep no record
         return
     for a in range(7):
@@ -81,9 +82,9 @@ def record(j, i, runs, qpos, qvel, rec):
     for a in range(6):
         rec.v[j, a] = qvel[a]
     for a in range(rec.cmd.shape[1]):
-        rec.cmd[j, a] = runs.omega_cmd[i, a]
-        rec.omega[j, a] = runs.omega[i, a]
-    rec.sat[j] = runs.saturated[i]
+        rec.cmd[j, a] = omega_cmd[a]
+        rec.omega[j, a] = omega[a]
+    rec.sat[j] = saturated
 
 
 def fly_loop(m, d, split, n_steps, tab, pl, runs, me, rec, qpos, qvel, ctrl, xfrc, ctrlrange, act, sensordata,
@@ -139,7 +140,7 @@ def run_span(i, m, d, split, k0, k1, n_steps, j, tab, pl, runs, me, rec, qpos, q
         if is_control:
             measure(i, k, dt, runs, me, runs.R[i, 2, 2])
             if k % rec.every == 0:
-                record(j, i, runs, qpos, qvel, rec)
+                record(j, runs.omega_cmd[i], runs.omega[i], runs.saturated[i], qpos, qvel, rec)
                 j += 1
         if k == n_steps:
             return j, 0, n_steps
@@ -149,13 +150,13 @@ def run_span(i, m, d, split, k0, k1, n_steps, j, tab, pl, runs, me, rec, qpos, q
             mj_step1(m, d)
         else:
             mj_step(m, d)
-        reason = landing_end(i, k + 1, end_reason(qpos, sensordata, contact_sensors), dt, tab.setpoint, runs, qpos,
-                             qvel)  # fmt: skip
+        reason = landing_end(i, k + 1, end_reason(qpos, sensordata, contact_sensors), dt, tab.setpoint,
+                             runs.land_step, runs.td_step, runs.td, qpos, qvel)  # fmt: skip
         if reason != 0:  # one last sample, at the end
             rotation(qpos, runs.R[i])
             paper_state(qpos, qvel, runs.R[i], runs.x[i])
             measure(i, k + 1, dt, runs, me, runs.R[i, 2, 2])
-            record(j, i, runs, qpos, qvel, rec)
+            record(j, runs.omega_cmd[i], runs.omega[i], runs.saturated[i], qpos, qvel, rec)
             return j + 1, reason, k + 1
     return j, 0, k1
 
@@ -180,7 +181,7 @@ def control_start(i, k, pl, runs, qpos, qvel, ctrlrange, act, hover):
     R, x, det = runs.R[i], runs.x[i], runs.det
     rotation(qpos, R)
     paper_state(qpos, qvel, R, x)
-    setpoint_now(i, k, pl.dt, hover, runs)
+    setpoint_now(k, pl.dt, hover, runs.sp[i], runs.land_step[i], runs.descent[i])
     if det.k_last[i] != k:  # this step's sample is not taken yet
         if pl.sensors.on:
             sense_if(pl.features, i, k, pl.sensors, pl.every, pl.period, runs, qvel, R, x)

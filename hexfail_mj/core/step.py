@@ -258,7 +258,7 @@ def control_step(i, k, tab, pl, runs, qpos, qvel, ctrlrange, act):
     if pl.every != 1 and k % pl.every != 0:
         return False
     paper_state(qpos, qvel, R, x)
-    setpoint_now(i, k, pl.dt, tab.setpoint, runs)  # the hover, or a landing's descent
+    setpoint_now(k, pl.dt, tab.setpoint, runs.sp[i], runs.land_step[i], runs.descent[i])  # hover, or descent
     fresh = runs.det.k_last[i] != k  # a step resumed after a plan has its sample already
     if pl.sensors.on:  # the controller reads the estimate from noisy sensors
         if fresh:

@@ -12,20 +12,22 @@ __all__ = ["landing_end"]
 
 
 @kernel
-def landing_end(i, k, reason, dt, hover, runs, qpos, qvel):
+def landing_end(i, k, reason, dt, hover, land_step, td_step, td_all, qpos, qvel):
     """The end reason of run i after physics step k, given the floor and attitude checks' ``reason``.
 
     Without a landing: ``reason`` itself. With one: the first floor contact is
-    the touchdown (recorded in runs.td[i], the flight goes on), the flight
-    ends HOLD_S later on the ground, or when the attitude is lost.
+    the touchdown (recorded in td_all[i], the flight goes on), the flight
+    ends HOLD_S later on the ground, or when the attitude is lost. land_step,
+    td_step, td_all: ``Runs``' arrays of that name (``td``), not the whole Runs,
+    which numba would pass array by array.
     """
-    if runs.land_step[i] == NEVER:
+    if land_step[i] == NEVER:
         return reason
-    if runs.td_step[i] == NEVER:
+    if td_step[i] == NEVER:
         if reason != GROUND_CONTACT:
             return reason
-        runs.td_step[i] = k
-        td = runs.td[i]
+        td_step[i] = k
+        td = td_all[i]
         qx, qy = qpos[4], qpos[5]
         td[TD_T] = k * dt
         td[TD_VZ] = -qvel[2]
@@ -37,6 +39,6 @@ def landing_end(i, k, reason, dt, hover, runs, qpos, qvel):
         return 0
     if reason == ATTITUDE_LOST:
         return reason
-    if (k - runs.td_step[i]) * dt >= HOLD_S - 0.5 * dt:
+    if (k - td_step[i]) * dt >= HOLD_S - 0.5 * dt:
         return GROUND_CONTACT
     return 0

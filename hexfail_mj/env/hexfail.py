@@ -248,7 +248,8 @@ class HexFailEnv(gym.Env):
         fs, spans = self._fs, self._spans
         j = spans.j
         if j == 0:  # nothing flown yet: the start state as the one row (the first span writes the same row)
-            record(0, 0, fs.tail[2], fs.tail[5], fs.tail[6], fs.tail[4])
+            runs = fs.tail[2]
+            record(0, runs.omega_cmd[0], runs.omega[0], runs.saturated[0], fs.tail[5], fs.tail[6], fs.tail[4])
             j = 1
         return finish_flight(fs, j, spans.reason, spans.steps if spans.reason else min(self._k, fs.n_steps))
 
