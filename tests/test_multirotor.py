@@ -145,26 +145,26 @@ def _brute_force_symmetries(af: Airframe) -> set:
     """Every rotor permutation that an orthogonal map keeping the vertical realises (Procrustes fit of the
     positions, then the axes compared), under which the 6 x n effectiveness maps onto itself: forces by R,
     roll and pitch moments by det(R) R, yaw by one sign; to the micrometre per metre of the airframe files
-    (:data:`hexfail_mj.analysis.airframe.SYMMETRY_RTOL`)."""
+    (:data:`hexfail_mj.analysis.airframe.SYMMETRY_RTOL`). Every one of the n! permutations is tried, all at
+    once as stacked arrays (the same tests, element by element, as one permutation at a time)."""
     P0, W = af.positions, af.wrench_matrix()
     tol, wtol = 1e-6 * np.abs(P0).max(), 1e-6 * np.abs(W).max()
-    out = set()
-    for perm in itertools.permutations(range(af.n_rotors)):
-        Q = P0[list(perm)]
-        U, _, Vt = np.linalg.svd(Q.T @ P0)
-        R = U @ Vt
-        if not np.allclose(P0 @ R.T, Q, rtol=0, atol=tol) or not np.allclose(R[:, 2], [0, 0, 1], atol=1e-6):
-            continue
-        if not np.allclose(af.axes @ R.T, af.axes[list(perm)], rtol=0, atol=1e-6):
-            continue
-        Wp = W[:, list(perm)]
-        moments = [np.block([[np.linalg.det(R) * R[:2, :2], np.zeros((2, 1))], [np.zeros((1, 2)), np.eye(1) * tau]])
-                   for tau in (1, -1)]  # fmt: skip
-        if np.allclose(Wp[3:], R @ W[3:], rtol=0, atol=wtol) and any(
-            np.allclose(Wp[:3], T @ W[:3], rtol=0, atol=wtol) for T in moments
-        ):
-            out.add(perm)
-    return out
+    perms = np.array(list(itertools.permutations(range(af.n_rotors))))
+
+    def close(a, b, atol):  # np.allclose(a, b, rtol=0, atol=atol) per permutation (axis 0)
+        return np.all(np.abs(a - b) <= atol, axis=tuple(range(1, np.ndim(a))))
+
+    Q = P0[perms]  # (n!, n, 3)
+    U, _, Vt = np.linalg.svd(np.swapaxes(Q, 1, 2) @ P0)
+    R = U @ Vt
+    ok = close(P0 @ np.swapaxes(R, 1, 2), Q, tol) & close(R[:, :, 2], np.array([0, 0, 1]), 1e-6)
+    ok &= close(af.axes @ np.swapaxes(R, 1, 2), af.axes[perms], 1e-6)
+    Wp = np.swapaxes(W.T[perms], 1, 2)  # (n!, 6, n): W[:, perm]
+    ok &= close(Wp[:, 3:], R @ W[3:], wtol)
+    det = np.linalg.det(R)[:, None, None]
+    rot = Wp[:, :2] - det * (R[:, :2, :2] @ W[:2])
+    ok &= close(rot, 0.0, wtol) & (close(Wp[:, 2], W[2], wtol) | close(Wp[:, 2], -W[2], wtol))
+    return {tuple(int(i) for i in perm) for perm in perms[ok]}
 
 
 @pytest.mark.parametrize("name", [n for n in AIRFRAMES if load_airframe(n).n_rotors <= 8])
