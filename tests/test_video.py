@@ -239,9 +239,9 @@ def render_last(rec, monkeypatch, keep=None, hud=True):
         monkeypatch.setattr(video, "scene_decorations", lambda *a, **k: [d for d in full(*a, **k) if d.kind in keep])
     if not hud:
         monkeypatch.setattr(video, "hud_text", lambda rec, t: " ")
-    out = None
-    for _, frame in iter_frames(rec, 320, 240, 10, None):
-        out = frame.copy()
+    # the video's last frame alone (frames are rendered from the record at their time, not from the one before)
+    last = frame_times(float(rec.t_s[-1]), 10)[-1:]
+    (out,) = [frame.copy() for _, frame in iter_frames(rec, 320, 240, 10, None, times=last)]
     monkeypatch.undo()
     return out.astype(int)
 
