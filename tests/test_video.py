@@ -373,6 +373,7 @@ def test_gl_failure_is_reported_as_such(tmp_path, monkeypatch):
         raise AssertionError("ffmpeg started")
 
     monkeypatch.setattr(video, "_open_gl_context", no_context)
+    monkeypatch.setattr(video, "_GL_CONTEXTS", {})  # as in a new process: no context kept from an earlier video
     monkeypatch.setattr(mediapy, "VideoWriter", no_writer)
     with pytest.raises(GLUnavailableError, match="cannot open an OpenGL context"):
         render_video(fly(FlightConfig(duration_s=0.2)), tmp_path / "x.mp4", 160, 120, 10)

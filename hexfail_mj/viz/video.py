@@ -31,6 +31,7 @@ import importlib
 import math
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -118,6 +119,23 @@ def _open_gl_context(backend: str, width: int, height: int):
     except Exception as e:  # ImportError, RuntimeError, GLError: all mean "no context"
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise GLUnavailableError(f"MUJOCO_GL={backend}: cannot open an OpenGL context ({msg})") from None
+    return ctx
+
+
+#: The OpenGL context of each (process, thread, backend), kept between videos: a software context (OSMesa)
+#: spends about a second on its first use (every video, and every tile of compare's grid, paid it again).
+_GL_CONTEXTS: dict = {}
+
+
+def _current_gl_context(backend: str, width: int, height: int):
+    """This thread's OpenGL context of ``backend``, made current (:func:`_open_gl_context` the first time)."""
+    key = (os.getpid(), threading.get_ident(), backend)
+    ctx = _GL_CONTEXTS.get(key)
+    if ctx is None:
+        ctx = _open_gl_context(backend, width, height)
+        _GL_CONTEXTS[key] = ctx
+    else:
+        ctx.make_current()
     return ctx
 
 
@@ -555,7 +573,8 @@ def iter_frames(
     frame : ndarray (height, width, 3) of uint8
         The frame, a view into a buffer that the next frame overwrites (copy it to keep it).
 
-    The OpenGL context is freed when the generator is exhausted or closed.
+    The MuJoCo rendering context is freed when the generator is exhausted or closed; the OpenGL context
+    under it is the thread's, kept for the next video (:func:`_current_gl_context`).
     ``model`` (from :func:`hexfail_mj.sim.model.load_model`) has its rotor
     colours changed while rendering and restored afterwards. ``times``: render
     only these simulation times (one frame of a live flight, e.g.).
@@ -593,7 +612,7 @@ def iter_frames(
     banner = verdict_banner(rec, verdict_text) if verdict_text else None
     banner_rgb = VERDICT_COLOURS.get(verdict_text or "", (255, 255, 255))
 
-    ctx = _open_gl_context(backend, width, height)
+    _current_gl_context(backend, width, height)
     con = None
     try:
         con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
@@ -638,7 +657,6 @@ def iter_frames(
     finally:
         if con is not None:
             con.free()
-        ctx.free()
         model.geom_matid[disc_ids] = saved_matid
         model.geom_rgba[disc_ids] = saved_rgba
         model.vis.global_.fovy = saved_fovy
