@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -106,18 +107,25 @@ def plot_wobble(sweep: dict, case: str, path, title: str) -> Path:
 
 def _healthy_panel(ax, held: dict, Js, taus) -> None:
     """Whether the healthy vehicle holds its hover at each grid point, with the counter-torque limit."""
-    from ..analysis.profiles import PAPER
-    from ..analysis.rotor_dynamics import min_motor_tau_s
-
     for J in Js:
         for t in taus:
             ok = held.get((J, t))
             if ok is not None:
                 ax.plot(t * 1e3, J * 1e4, "o" if ok else "x", color="#2a9d3f" if ok else "#c0392b", ms=10, mew=2.5)
     J_fine = np.linspace(0.0, max(Js) if Js else 3e-4, 50)
-    ax.plot([min_motor_tau_s(PAPER.replace(J_r=float(J))) * 1e3 for J in J_fine], J_fine * 1e4, "k:", lw=2)
+    ax.plot(_yaw_loop_limit_ms(float(J_fine[-1])), J_fine * 1e4, "k:", lw=2)
     ax.set_xlim(-3, max(taus) * 1e3 + 5 if taus else 55)
     ax.set_xlabel("motor time constant [ms]")
     ax.set_ylabel("J_r [1e-4 kg m²]")
     ax.set_title("healthy hover (MuJoCo): o held, x not;\ndotted: sampled yaw-loop limit (Eq 16)")
     ax.grid(True, alpha=0.3)
+
+
+@functools.lru_cache(maxsize=8)
+def _yaw_loop_limit_ms(J_max: float) -> list:
+    """The sampled yaw-loop limit (:func:`~hexfail_mj.analysis.rotor_dynamics.min_motor_tau_s`, Eq 16) [ms] at
+    50 rotor inertias from 0 to ``J_max``: the same curve on every case's figure, solved once (an LQR each)."""
+    from ..analysis.profiles import PAPER
+    from ..analysis.rotor_dynamics import min_motor_tau_s
+
+    return [min_motor_tau_s(PAPER.replace(J_r=float(J))) * 1e3 for J in np.linspace(0.0, J_max, 50)]
