@@ -147,22 +147,29 @@ def test_detect_delay_hurts(p):
     assert late["max_tilt_deg"] > now["max_tilt_deg"] + 1.0
 
 
-def test_euler_and_rk4_same_verdicts():
-    """The default integrator does not change a verdict (Cases 3 and 4, 10 s)."""
-    for failed in ((1, 3), (1, 2)):
-        e = fly(FlightConfig(failed=failed))
+def test_euler_and_rk4_same_verdicts(flights):
+    """The default integrator does not change a verdict (Cases 3 and 4, 10 s; Euler's are the fixture's)."""
+    for case in (3, 4):
+        failed = PAPER_CASES[case]
+        e = flights[case]
         r = fly(FlightConfig(failed=failed, integrator="rk4"))
         assert verdict(e) == verdict(r)
         assert abs(flight_metrics(e)["final_position_error_m"] - flight_metrics(r)["final_position_error_m"]) < 0.05
 
 
-def test_compiled_loop_state_and_law_equal_the_references(p):
+@pytest.fixture(scope="module")
+def case5_4s():
+    """Case 5, kill at 2 s, 4 s, recorded at the control rate: the record two tests read."""
+    return fly(FlightConfig(failed=(1, 3, 5), duration_s=4.0))
+
+
+def test_compiled_loop_state_and_law_equal_the_references(p, case5_4s):
     """The compiled loop's state conversion and control law equal the numpy references:
     the recorded command is reproduced from the recorded state (frames.paper_states)
     by Controller.rotor_speeds, before and after the kill, spinning or not."""
     from hexfail_mj.analysis.controller import make_controller
 
-    rec = fly(FlightConfig(failed=(1, 3, 5), duration_s=4.0))
+    rec = case5_4s
     healthy = make_controller((), p, setpoint=rec.setpoint)
     failed = make_controller((0, 2, 4), p, setpoint=rec.setpoint)
     for i, c in ((500, healthy), (1999, healthy), (2000, failed), (3999, failed)):
@@ -259,9 +266,9 @@ def test_sampled_loop_stability_matches_mujoco():
     assert fly(unstable).end_reason == "attitude_lost"
 
 
-def test_record_rate_keeps_the_metrics():
+def test_record_rate_keeps_the_metrics(case5_4s):
     """Recording at 50 Hz keeps 1 sample in 20; the metrics, reduced at the control rate in the loop, are the same."""
-    full = fly(FlightConfig(failed=(1, 3, 5), duration_s=4.0))
+    full = case5_4s
     thin = fly(FlightConfig(failed=(1, 3, 5), duration_s=4.0, record_rate_hz=50.0))
     assert len(thin.t_s) == 201 and thin.t_s[1] == pytest.approx(0.02)
     np.testing.assert_array_equal(thin.x, full.x[::20])
