@@ -74,10 +74,11 @@ def test_case3_nonlinear_spins_holds_position(p):
 def test_case3_eq38_loses_the_vehicle_eq40_keeps_it(p):
     """Erratum E9: fighting the trim's residual yaw torque with Eq 38 (the
     printed A24) drifts the vehicle metres away; releasing yaw (Eq 40, the
-    paper's text and figures) holds it within a centimetre."""
-    keep = simulate_nonlinear(make_controller(PAPER_CASES[3], p), p, t_end_s=6.0, rtol=1e-8, atol=1e-10, n_points=7)
+    paper's text and figures) holds it within a centimetre. 5 s: |pos| of Eq 40 is 3.6 mm at 5 s as at 6 s
+    (below 1 cm from 3.5 s on), Eq 38's 121 m (past 1 m from 0.5 s on)."""
+    keep = simulate_nonlinear(make_controller(PAPER_CASES[3], p), p, t_end_s=5.0, rtol=1e-8, atol=1e-10, n_points=6)
     fight = simulate_nonlinear(
-        make_controller(PAPER_CASES[3], p, yaw_policy="fight"), p, t_end_s=6.0, rtol=1e-8, atol=1e-10, n_points=7
+        make_controller(PAPER_CASES[3], p, yaw_policy="fight"), p, t_end_s=5.0, rtol=1e-8, atol=1e-10, n_points=6
     )
     assert np.linalg.norm(keep.x[-1, 0:3]) < 0.01
     assert np.linalg.norm(fight.x[-1, 0:3]) > 1.0
@@ -85,8 +86,9 @@ def test_case3_eq38_loses_the_vehicle_eq40_keeps_it(p):
 
 def test_lvlh_position_error_stalls_when_spinning(p):
     """The literal LVLH position error leaves a steady offset once psi spins
-    (docs/method.md); the heading-frame error converges."""
-    kw = dict(t_end_s=8.0, rtol=1e-8, atol=1e-10, n_points=9)
+    (docs/method.md); the heading-frame error converges. 6 s: the LVLH offset stalls at 0.084 m from 2 s on;
+    the heading-frame error is 0.17 mm at 6 s (0.02 mm at 8 s, under 1 mm from 4.5 s on)."""
+    kw = dict(t_end_s=6.0, rtol=1e-8, atol=1e-10, n_points=7)
     head = simulate_nonlinear(make_controller(PAPER_CASES[5], p), p, **kw)
     lvlh = simulate_nonlinear(make_controller(PAPER_CASES[5], p, position_frame="lvlh"), p, **kw)
     assert np.linalg.norm(head.x[-1, 0:2]) < 1e-3
