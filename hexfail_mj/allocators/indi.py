@@ -37,7 +37,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.signal import butter
 
 from ..core.indi import GAIN_NAMES, IndiTables
 
@@ -93,6 +92,8 @@ def _lost(c) -> np.ndarray:
 def indi_tables(controllers, p, control_rate_hz: float = 1000.0) -> IndiTables:
     """INDI's tables for the configurations ``controllers`` (healthy first): each drops the rotors its
     trim does not command and gives up yaw where the paper's analysis releases it (Eq 29)."""
+    from scipy.signal import butter  # here: scipy.signal takes 0.7 s to import, and only INDI needs it
+
     rows = [_row(p, *_of(c)) for c in controllers]
     b, a = butter(2, FILTER_HZ, fs=control_rate_hz)
     tau = p.motor_tau_s
