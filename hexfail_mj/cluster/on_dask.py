@@ -106,9 +106,17 @@ def _resolved(cfg):
 #: scheduler's address, then keeps the cluster until its stdin ends (the campaign closed it, or died).
 #: No dashboard; the scheduler's own HTTP routes (health, metrics) on a free port of 127.0.0.1, not
 #: Dask's 8787 (taken by any other cluster on the machine: a warning of four lines, then another port).
+#: The workers are forked from a forkserver that imported Dask and the package once (Dask's default
+#: spawns each, which imports them again: 2-3 s of CPU per worker), after the nanny's pre-spawn
+#: environment (OMP_NUM_THREADS=1 and the like) is set: the forkserver starts with the first worker.
 HOST = r"""
-import json, logging, os, sys
+import json, logging, multiprocessing, os, sys
 sys.path[:] = json.loads(sys.argv[2])
+import dask
+from distributed.utils import get_mp_context
+dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
+get_mp_context()  # Dask's forkserver preload, set once, which the next line replaces
+multiprocessing.set_forkserver_preload(["distributed", "hexfail_mj.cluster.on_dask", "hexfail_mj.sim.campaign"])
 from distributed import LocalCluster
 with LocalCluster(n_workers=int(sys.argv[1]), threads_per_worker=1, processes=True, host="127.0.0.1",
                   dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
