@@ -131,14 +131,23 @@ def test_resume_flies_only_the_missing_shards(reference, tmp_path, monkeypatch, 
 @pytest.fixture(scope="module")
 def local_cluster():
     """A LocalCluster of two single-threaded worker processes on 127.0.0.1, and a client of the test's own; its
-    scheduler's HTTP routes on a free port (not Dask's 8787, which another cluster on the machine may hold)."""
-    from distributed import Client, LocalCluster
+    scheduler's HTTP routes on a free port (not Dask's 8787, which another cluster on the machine may hold).
+    Its workers (and the one started again after a kill) are forked from a forkserver that imported Dask and
+    hexfail_mj once, as a campaign's own LocalCluster's are (hexfail_mj.cluster.on_dask.HOST)."""
+    import multiprocessing
 
-    with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
-        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-    ) as cluster, Client(cluster) as client:  # fmt: skip
-        yield cluster, client
+    import dask
+    from distributed import Client, LocalCluster
+    from distributed.utils import get_mp_context
+
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        get_mp_context()  # Dask's forkserver preload, set once, which the next line replaces
+        multiprocessing.set_forkserver_preload(["distributed", "hexfail_mj.cluster.on_dask", "hexfail_mj.sim.campaign"])
+        with LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+        ) as cluster, Client(cluster) as client:  # fmt: skip
+            yield cluster, client
 
 
 def test_killed_worker_costs_only_its_shard(reference, tmp_path, local_cluster):
@@ -357,15 +366,16 @@ RESUMED = {"nothing": (0, 3), "some": (1, 2), "all": (3, 0), "truncated": (2, 1)
 
 @pytest.mark.parametrize("mode", ["in-process", "workers", "scheduler"])
 @pytest.mark.parametrize("state", list(RESUMED))
-def test_resume_from_every_state_ends_with_the_same_files(tiny, tmp_path, capsys, local_cluster, state, mode):
+def test_resume_from_every_state_ends_with_the_same_files(tiny, tmp_path, capsys, request, state, mode):
     """The same command, rerun from any state of its folder, in-process, with --workers 2 or on a scheduler:
     exit 0, runs.csv and campaign.csv byte-identical to a campaign flown at once. A truncated shard file is
     named on stderr and flown again (its runs as before); when every shard is on disk no cluster starts, and
     campaign.json keeps the rate of the earlier run (sim_s_per_wall_s_of "earlier"), not 0."""
     out = tmp_path / "o"
     _prepare(state, tiny, out)
-    executor = {"in-process": [], "workers": ["--workers", "2"],
-                "scheduler": ["--scheduler", local_cluster[0].scheduler_address]}[mode]  # fmt: skip
+    executor = {"in-process": [], "workers": ["--workers", "2"]}.get(mode)
+    if mode == "scheduler":  # the module's cluster, started for these tests only
+        executor = ["--scheduler", request.getfixturevalue("local_cluster")[0].scheduler_address]
     capsys.readouterr()
     assert campaign.main(TINY + ["--out", str(out), *executor]) == 0
     err = capsys.readouterr().err
