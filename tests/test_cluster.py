@@ -234,10 +234,9 @@ def test_scheduler_started_apart_with_ctrl_c_and_resume(reference, tmp_path, mon
         _same_results(reference, out)
         heads = _headers(out)
         assert len({h["worker"] for h in heads.values()}) == 1 and all(h["compiled"] == 0 for h in heads.values())
-    finally:
+    finally:  # the worker first, gone before its scheduler (else it waits 8 s for a scheduler to say goodbye to)
         for p in reversed(procs):
             p.terminate()
-        for p in procs:
             try:
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
