@@ -31,8 +31,8 @@ def K(p):
 
 #: Module fixtures cheap enough to make on each worker that uses them (they do not join tests into one unit).
 SHARED_PER_WORKER = {"local_cluster", "tiny"}
-#: Parametrized tests whose parameter values are units of their own: {function: parameter}.
-SPLIT_BY = {"test_resume_from_every_state_ends_with_the_same_files": "mode"}
+#: Parametrized tests whose parameter values are units of their own: {function: parameters}.
+SPLIT_BY = {"test_resume_from_every_state_ends_with_the_same_files": ("mode", "state")}
 #: The slowest tests' units first (module::function), slowest first: docs/development.md's table.
 FIRST = (
     "test_bench.py::test_bench_quick_json_shape",
@@ -52,7 +52,6 @@ FIRST = (
     "test_env.py::test_check_env_passes",
     "test_compile.py::test_two_processes_compiling_at_once_leave_a_cache_both_signatures_load_from",
     "test_compile.py::test_every_flight_and_a_campaign_share_one_compiled_loop_per_variant",
-    "test_multirotor.py::test_symmetry_group_equals_brute_force",
     "test_viewer.py::test_viewer_starts_and_steps_under_xvfb",
 )
 
@@ -80,7 +79,7 @@ def _units(items):
             continue
         unit = f"{mod}::{fn}"
         if fn in SPLIT_BY and hasattr(item, "callspec"):
-            unit += f"[{item.callspec.params.get(SPLIT_BY[fn])}]"
+            unit += "[" + "-".join(str(item.callspec.params.get(name)) for name in SPLIT_BY[fn]) + "]"
         defs = getattr(item, "_fixtureinfo", None)
         for name in item.fixturenames:
             fdefs = defs.name2fixturedefs.get(name) if defs else None

@@ -26,6 +26,7 @@ rendering works whichever of mujoco and hexfail_mj was imported first.
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import importlib
 import math
@@ -125,6 +126,18 @@ def _open_gl_context(backend: str, width: int, height: int):
 #: The OpenGL context of each (process, thread, backend), kept between videos: a software context (OSMesa)
 #: spends about a second on its first use (every video, and every tile of compare's grid, paid it again).
 _GL_CONTEXTS: dict = {}
+
+
+@atexit.register
+def _free_gl_contexts() -> None:
+    """Free the kept contexts while Python can still run their ``free`` (at interpreter shutdown, a
+    context's own ``__del__`` prints an ignored ctypes error: OSMesa's handlers are gone by then)."""
+    while _GL_CONTEXTS:
+        _, ctx = _GL_CONTEXTS.popitem()
+        try:
+            ctx.free()
+        except Exception:  # noqa: BLE001, S110 - a context of a thread or backend that is gone: nothing to free
+            pass
 
 
 def _current_gl_context(backend: str, width: int, height: int):
