@@ -132,16 +132,22 @@ def test_resume_flies_only_the_missing_shards(reference, tmp_path, monkeypatch, 
 def local_cluster():
     """A LocalCluster of two single-threaded worker processes on 127.0.0.1, and a client of the test's own; its
     scheduler's HTTP routes on a free port (not Dask's 8787, which another cluster on the machine may hold).
-    Dask's configuration of this process is left as it is (a forkserver set here for the workers, as a
-    campaign's own cluster host does, was undone at the module's end with the rest of Dask's distributed
-    configuration: later tests in the process failed on KeyError 'distributed')."""
-    from distributed import Client, LocalCluster
+    Its workers (and the one started again after a kill) are forked from a forkserver that imported Dask and
+    hexfail_mj once, as a campaign's own LocalCluster's are (hexfail_mj.cluster.on_dask.HOST)."""
+    import multiprocessing
 
-    with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
-        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-    ) as cluster, Client(cluster) as client:  # fmt: skip
-        yield cluster, client
+    import dask
+    from distributed import Client, LocalCluster
+    from distributed.utils import get_mp_context
+
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        get_mp_context()  # Dask's forkserver preload, set once, which the next line replaces
+        multiprocessing.set_forkserver_preload(["distributed", "hexfail_mj.cluster.on_dask", "hexfail_mj.sim.campaign"])
+        with LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+        ) as cluster, Client(cluster) as client:  # fmt: skip
+            yield cluster, client
 
 
 def test_killed_worker_costs_only_its_shard(reference, tmp_path, local_cluster):
@@ -283,6 +289,9 @@ def test_bad_cluster_options(tmp_path, capsys, argv, msg):
 def test_unreachable_scheduler(tmp_path, capsys):
     """Nothing listens on 127.0.0.1:1: one line naming --scheduler, exit 2, no shard written."""
     import dask.config
+    import distributed  # noqa: F401 - its defaults first: set() of a key under a missing "distributed" deletes
+    # the whole "distributed" section on exit, the defaults that the import loaded meanwhile with it (later
+    # Dask tests in this worker process then fail on KeyError 'distributed')
 
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
         assert campaign.main(["--fail", "1", "--out", str(tmp_path), "--scheduler", "tcp://127.0.0.1:1"]) == 2
