@@ -197,7 +197,7 @@ def video(duration_s: float = 10.0) -> dict:
     from .viz.video import render_video
 
     t = time.perf_counter()
-    rec = fly(FlightConfig(failed=(1, 3, 5), at_s=min(2.0, duration_s / 2), duration_s=duration_s))
+    rec = fly(FlightConfig(failed=(1, 3, 5), at_s=min(2.0, duration_s / 3), duration_s=duration_s))  # no held frame
     physics = time.perf_counter() - t
     with tempfile.TemporaryDirectory() as d:
         info = render_video(rec, os.path.join(d, "bench.mp4"), 640, 480, 30.0, verdict_text="yaw_sacrificed")
@@ -261,7 +261,7 @@ def build_parser() -> ArgumentParser:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--repeats", type=int, default=5, help="repeats per figure (median; default 5)")
     ap.add_argument("--quick", action="store_true",
-                    help="fewer repeats, smaller campaigns, a 2-s video; of the cold start, fly's alone")  # fmt: skip
+                    help="fewer repeats, smaller campaigns, a 3-s video; of the cold start, fly's alone")  # fmt: skip
     return ap
 
 
@@ -283,7 +283,7 @@ def _main(argv) -> int:
     res["campaign"] = campaign((32, 64) if args.quick else (256, 1024), max(1, reps // 2 + 1))
     res["campaign_octo"] = campaign((32,) if args.quick else (256,), max(1, reps // 2 + 1), 2.0, "octo-x", (1, 2))
     res["user_campaign"] = user_campaign(16 if args.quick else 256, max(1, reps // 2 + 1))
-    res["video"] = video(2.0 if args.quick else 10.0)
+    res["video"] = video(3.0 if args.quick else 10.0)
     res["analysis_all_s"] = analysis(reps)
     if not args.quick:  # seconds for octo-x's 255 sets, minutes for the 4095 of 12 rotors
         res["analysis_all_octo_s"] = analysis(1, "octo-x")

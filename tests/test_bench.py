@@ -47,7 +47,7 @@ def test_bench_quick_json_shape(capsys, monkeypatch, tmp_path):
     u = out["user_campaign"]  # a user controller's campaign, per run and batched, against the compiled one
     assert u["n_runs"] == 16 and set(u["step_us"]) == {"paper", "per_run", "batched"}
     assert {"per_run_vs_paper", "batched_vs_paper", "per_run_vs_batched"} <= set(u)
-    assert out["video"]["frames"] == 61 and all(v > 0 for v in out["video"].values())  # --quick: 2 s at 30 fps
+    assert out["video"]["frames"] == 91 and all(v > 0 for v in out["video"].values())  # --quick: 3 s at 30 fps
     assert set(out["compile_s"]) == {"fly"} and out["startup_s"] > 0  # --quick: fly's cold start alone
     assert {"cold_fly_s", "cold_vs_warm"} <= set(out)
 
