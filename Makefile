@@ -18,9 +18,12 @@ demo: install
 	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m hexfail_mj.fly --airframe coax-x8 --fail 1,6 --duration 6
 
 # On every core (pytest-xdist): tests that share a module fixture (a flight) are one unit, flown once, every other
-# test function a unit of its own, the slowest first (tests/conftest.py).
+# test function a unit of its own, the slowest first (tests/conftest.py). One worker more than the cores: many
+# tests wait on processes of their own (Dask workers, a command line, Xvfb), and the extra worker fills that
+# time (2 cores: 3 min 54 s with 3 workers against 4 min 25 s with 2, the same tree).
+TEST_WORKERS := $(shell echo $$(( $$(nproc 2>/dev/null || echo 1) + 1 )))
 test: install
-	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m pytest -q -n auto --dist loadgroup --no-loadscope-reorder
+	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder
 
 bench: install
 	MUJOCO_GL=$${MUJOCO_GL:-osmesa} $(PY) -m hexfail_mj.bench
