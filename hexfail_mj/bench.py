@@ -56,10 +56,12 @@ def compile_and_startup(cache_dir=None, stderr: list | None = None, entry_points
     ``cold_vs_warm`` their ratio. ``compile_s``: per entry point, what an empty
     cache adds: ``fly`` (the flight loop, ``run_span``: the cold process less the
     warm one: the loop of the paper's flight, :mod:`hexfail_mj.core.features`),
-    then in that cache ``replan`` (a re-planning flight with the residual
-    detector: the loop with every feature), ``campaign`` and
-    ``campaign_every_feature`` (``batch_span`` of each), each ``python -m
-    hexfail_mj.precompile``'s time for it less the same with the cache warm.
+    then in that cache every other entry point of ``python -m
+    hexfail_mj.precompile`` (``replan``: a re-planning flight with the residual
+    detector, the loop with every feature; ``python_controller`` and
+    ``python_controller_noise``: ``span_start`` of both loops; ``eom_command``;
+    ``campaign`` and ``campaign_every_feature``: ``batch_span`` of each), each
+    its time there less the same with the cache warm.
 
     ``cache_dir``: the empty folder to use as numba's cache (default: a temporary one, removed after);
     ``stderr``: a list that receives the cold and then the warm ``fly`` process's stderr;
