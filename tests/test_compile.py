@@ -1,6 +1,7 @@
 """How the core compiles: one specialisation per kernel and loop variant (:mod:`hexfail_mj.core.features`), the
 hot kernels inlined into the loop, and numba's cache safe with two processes compiling at once."""
 
+import json
 import os
 import re
 import subprocess
@@ -145,35 +146,95 @@ def _run(code, tmp_path, **kw):
                             stderr=subprocess.PIPE, text=True, **kw)  # fmt: skip
 
 
-def test_a_compilation_holds_the_cache_lock(tmp_path):
-    """While a kernel compiles, another process cannot take the lock of the cache folder (it would wait):
-    two processes never write numba's index of one kernel at once."""
+def test_a_compilation_holds_its_kernels_lock(tmp_path):
+    """While a kernel compiles, another process cannot take that kernel's lock (it would wait): two
+    processes never write numba's index of one kernel at once. The caller's lock is held while its callee
+    compiles, the callee's is free before and after, and other kernels' locks are free throughout."""
     (tmp_path / "lockmod.py").write_text(_MODULE)
     code = """
-        import fcntl, os, subprocess, sys
+        import os, subprocess, sys
         from numba.core import event
-        from hexfail_mj.core.jit import CACHE_DIR
+        from hexfail_mj.core import jit
         import numpy as np, lockmod
         seen = []
         probe = ("import fcntl, os, sys; fd = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT)\\ntry:\\n"
                  "    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)\\nexcept BlockingIOError:\\n    sys.exit(7)")
+        def held(kernel):
+            return subprocess.run([sys.executable, "-c", probe, jit._lock_path(kernel)]).returncode
         class Probe(event.Listener):
             def on_start(self, e):
-                r = subprocess.run([sys.executable, "-c", probe, os.path.join(CACHE_DIR, ".lock")])
-                seen.append(r.returncode)
+                seen.append((e.data["dispatcher"].py_func.__name__, held(lockmod.twice), held(lockmod.scaled)))
             def on_end(self, e):
                 pass
         event.register("numba:compile", Probe())
         assert lockmod.twice(np.array([1.5]), 2.0) == 6.0
-        after = subprocess.run([sys.executable, "-c", probe, os.path.join(CACHE_DIR, ".lock")]).returncode
-        print(seen, after)
+        print(seen, held(lockmod.twice), held(lockmod.scaled))
     """
     p = _run(code, tmp_path)
     out, err = p.communicate(timeout=600)
     assert p.returncode == 0, err
-    seen, after = out.strip().rsplit(" ", 1)
-    assert seen == "[7, 7]"  # twice and scaled compiled, the lock held by this process both times
-    assert after == "0"  # and released after
+    # twice compiles holding its own lock (scaled's free), then scaled inside it, holding both
+    assert out.strip() == "[('twice', 7, 0), ('scaled', 7, 7)] 0 0"
+
+
+def test_kernels_compiled_by_the_second_process_are_what_the_loop_calls_and_inlines(tmp_path):
+    """The kernels :mod:`hexfail_mj.core.beside` compiles for a loop, each for the argument types
+    ``run_span`` names for it (``loops._compiled_beside``), are the ones the loop calls: compiled first by the
+    second process into an empty cache, the loop then loads each of them (a cache hit, no compilation of
+    its own, one signature), LLVM inlines those marked inline all the same (the loop's code calls none
+    of them), and the flight's record is the one of a loop compiled in one process, bit for bit."""
+    code = """
+        import json, os, re, sys, numba, numpy as np
+        from numba.core import event
+        from hexfail_mj.core import beside, loops
+        from hexfail_mj.sim.flight import FlightConfig, finish_flight, prepare_flight
+        fs = prepare_flight(FlightConfig(failed=(1, 3, 5), at_s=0.05, duration_s=0.2))
+        head = (fs.model._address, fs.data._address, fs.split)
+        args = (0, *head, 0, fs.n_steps + 1, fs.n_steps, 0, *fs.tail)
+        jobs = loops._compiled_beside(tuple(numba.typeof(a) for a in args))
+        os.environ["HEXFAIL_MJ_COMPILE_PROCESSES"] = "2"
+        assert beside.start(jobs).wait() == 0
+        os.environ["HEXFAIL_MJ_COMPILE_PROCESSES"] = "1"
+        compiled = []
+        class Seen(event.Listener):
+            def on_start(self, e):
+                compiled.append(e.data["dispatcher"].py_func.__name__)
+            def on_end(self, e):
+                pass
+        event.register("numba:compile", Seen())
+        j, reason, steps = loops.fly_loop(*head, fs.n_steps, *fs.tail)
+        rec = finish_flight(fs, j, reason, steps)
+        (cres,) = loops.run_span.overloads.values()
+        ir = str(cres.library._get_module_for_linking().get_function(cres.fndesc.mangled_name))
+        calls = re.findall(r"call [^@]*@(\\S+)\\(", ir)
+        out = {"compiled": compiled, "jobs": {}}
+        for kernel, a in jobs:
+            fn = kernel.py_func
+            mangled = "_ZN" + "".join(f"{len(p)}{p}" for p in f"{fn.__module__}.{fn.__qualname__}".split("."))
+            out["jobs"][fn.__name__] = [kernel.signatures == [a], sum(kernel.stats.cache_hits.values()),
+                                        kernel._always_inline, any(c.startswith(mangled) for c in calls)]
+        np.savez(sys.argv[1], x=rec.x, omega=rec.omega, acc=rec.acc)
+        print(json.dumps(out))
+    """
+    out = tmp_path / "flight.npz"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    r = subprocess.run([sys.executable, "-c", textwrap.dedent(code), str(out)], env=env, capture_output=True,
+                       text=True, timeout=900)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    seen = json.loads(r.stdout)
+    assert "run_span" in seen["compiled"] and "control_step" in seen["compiled"]
+    assert not set(seen["jobs"]) & set(seen["compiled"])
+    assert sorted(seen["jobs"]) == sorted(["command_at", "add_residual", "clipped_speeds", "measure", "record",
+                                           "plant_step", "end_reason", "landing_end"])  # fmt: skip
+    for name, (one_signature, hits, inline, called) in seen["jobs"].items():
+        assert one_signature and hits == 1 and not (inline and called), name  # loaded; inlined where marked
+    assert {n for n, v in seen["jobs"].items() if v[2]} >= {"command_at", "measure", "plant_step", "end_reason"}
+    from hexfail_mj.sim.flight import FlightConfig, fly
+
+    want = fly(FlightConfig(failed=(1, 3, 5), at_s=0.05, duration_s=0.2))
+    got = np.load(out)
+    for name in ("x", "omega", "acc"):
+        np.testing.assert_array_equal(got[name], getattr(want, name), err_msg=name)
 
 
 def test_two_processes_compiling_at_once_leave_a_cache_both_signatures_load_from(tmp_path):

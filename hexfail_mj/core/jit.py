@@ -33,8 +33,9 @@ functions around :func:`~hexfail_mj.core.loops.run_span` now); numba's
 inlining in its IR, which copies the variable scope once per block of every
 inlined call (LLVM inlines them now, see :func:`kernel`); and every optional
 part of the control step compiled into every flight (:mod:`.features`: the
-paper's flight is a loop of its own). Two processes compiling at once take
-turns (:func:`cache_lock`).
+paper's flight is a loop of its own). A second process compiles the loop's
+last kernels while the first types the control step (:mod:`.beside`); two
+processes never compile one kernel at once (:func:`kernel_lock`).
 """
 
 from __future__ import annotations
@@ -53,7 +54,9 @@ from numba.core import types as nbtypes
 from numba.core.compiler_lock import global_compiler_lock
 from numba.core.target_extension import resolve_dispatcher_from_str
 
-__all__ = ["kernel", "announce_compile", "entry_point", "cache_lock", "CACHE_DIR"]
+from . import beside
+
+__all__ = ["kernel", "announce_compile", "entry_point", "kernel_lock", "CACHE_DIR"]
 
 
 def _cache_dir() -> str:
@@ -70,39 +73,42 @@ def _cache_dir() -> str:
 CACHE_DIR = _cache_dir()
 
 
-_lock_depth = [0, None]  # nested compilations in this process holding the lock, and its file descriptor
+def _lock_path(dispatcher) -> str:
+    """The lock file of ``dispatcher``'s compilations (one per kernel, in :data:`CACHE_DIR`'s ``locks``)."""
+    fn = dispatcher.py_func
+    return os.path.join(CACHE_DIR, "locks", f"{fn.__module__}.{fn.__qualname__}")
 
 
 @contextlib.contextmanager
-def cache_lock():
-    """Hold the exclusive lock of :data:`CACHE_DIR` (``.lock``, ``flock``) for one compilation and its
-    nested ones; the caller holds numba's compiler lock (one thread at a time).
+def kernel_lock(dispatcher):
+    """Hold the exclusive lock of ``dispatcher``'s compilations in :data:`CACHE_DIR` (``flock``) while it
+    compiles (or loads from the cache) one signature; the caller holds numba's compiler lock (one thread
+    at a time).
 
     Two processes that compile the same kernel at once (the tests on two
-    cores, a cluster's workers) would otherwise race in numba's cache: each
-    reads the kernel's index, adds its own signature under the same data file
-    name and writes both back, so the index can lose an entry or name the
-    other process's machine code for its signature. With the lock the second
-    process waits, then loads what the first compiled. Without a writable
-    cache folder there is nothing to protect: no lock.
+    cores, a cluster's workers, :mod:`.beside`) would otherwise race in
+    numba's cache: each reads the kernel's index, adds its own signature
+    under the same data file name and writes both back, so the index can lose
+    an entry or name the other process's machine code for its signature. With
+    the lock the second process waits, then loads what the first compiled.
+    One lock per kernel, so that two processes compile different kernels at
+    once; each takes the locks of a kernel and then of its callees (a caller
+    compiles its callees while it is typed), and calls form no cycle, so no
+    two processes wait for each other. Without a writable cache folder there
+    is nothing to protect: no lock.
     """
-    if _lock_depth[0] == 0:
-        try:
-            os.makedirs(CACHE_DIR, exist_ok=True)
-            fd = os.open(os.path.join(CACHE_DIR, ".lock"), os.O_RDWR | os.O_CREAT, 0o666)
-        except OSError:
-            fd = None
-        if fd is not None:
-            fcntl.flock(fd, fcntl.LOCK_EX)
-        _lock_depth[1] = fd
-    _lock_depth[0] += 1
+    try:
+        os.makedirs(os.path.join(CACHE_DIR, "locks"), exist_ok=True)
+        fd = os.open(_lock_path(dispatcher), os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError:
+        fd = None
+    if fd is not None:
+        fcntl.flock(fd, fcntl.LOCK_EX)
     try:
         yield
     finally:
-        _lock_depth[0] -= 1
-        if _lock_depth[0] == 0 and _lock_depth[1] is not None:
-            os.close(_lock_depth[1])  # releases the flock
-            _lock_depth[1] = None
+        if fd is not None:
+            os.close(fd)  # releases the flock
 
 
 class _Kernel(resolve_dispatcher_from_str("cpu")):
@@ -122,15 +128,30 @@ class _Kernel(resolve_dispatcher_from_str("cpu")):
 
     def compile(self, sig):
         """numba's ``compile``; a signature new to this process is compiled (or loaded from the cache)
-        holding :func:`cache_lock`."""
+        holding its :func:`kernel_lock`; for an entry point compiled with ``beside``, with a second
+        process compiling some of its callees at the same time (:mod:`.beside`)."""
         args, _ = sigutils.normalize_signature(sig)
         if tuple(args) in self.overloads:
             return super().compile(sig)
-        with global_compiler_lock, cache_lock():
-            entry = super().compile(sig)
-            if getattr(self, "_always_inline", False):
+        with global_compiler_lock, kernel_lock(self):
+            helper = None
+            if self._beside is not None and not self._on_disk(tuple(args)):
+                helper = beside.start(self._beside(tuple(args)))
+            try:
+                entry = super().compile(sig)
+            finally:
+                beside.finish(helper)
+            if self._always_inline:
                 _mark_always_inline(self.overloads[tuple(args)])
             return entry
+
+    def _on_disk(self, args) -> bool:
+        """Whether numba's cache holds a compilation for argument types ``args`` (see :func:`_cached_on_disk`)."""
+        try:
+            index = self._cache._cache_file._load_index()
+        except Exception:  # noqa: BLE001 - numba internals differ between versions
+            return True
+        return any(tuple(key[0]) == args for key in index)
 
 
 def _mark_always_inline(cres) -> None:
@@ -139,7 +160,7 @@ def _mark_always_inline(cres) -> None:
     module.get_function(cres.fndesc.mangled_name).add_function_attribute("alwaysinline")
 
 
-def _compile(fn, inline: bool, wrappers: bool, cls=None, c: bool = False):
+def _compile(fn, inline: bool, wrappers: bool, cls=None, c: bool = False, beside=None):
     """numba's dispatcher of ``fn`` (what ``njit(cache=True, ...)`` makes), cached in :data:`CACHE_DIR`;
     ``wrappers=False``: without the CPython wrapper (it can then be called from compiled code only);
     ``c=True``: with the C wrapper too (for a caller in C)."""
@@ -154,6 +175,7 @@ def _compile(fn, inline: bool, wrappers: bool, cls=None, c: bool = False):
     try:
         disp = (cls or _Kernel)(py_func=fn, locals={}, targetoptions=options)
         disp._always_inline = inline
+        disp._beside = beside
         disp.enable_caching()
     finally:
         numba.config.CACHE_DIR = saved
@@ -184,7 +206,7 @@ class _Internal(_Kernel):
         return twin
 
 
-def kernel(fn=None, *, inline: bool = False, python: bool = False, c: bool = False):
+def kernel(fn=None, *, inline: bool = False, python: bool = False, c: bool = False, beside=None):
     """Compile ``fn`` as a core kernel: nopython, nogil, no NRT, cached in :data:`CACHE_DIR`.
 
     ``inline=True`` (``@kernel(inline=True)``) has LLVM inline it into its callers (its function is
@@ -210,10 +232,14 @@ def kernel(fn=None, *, inline: bool = False, python: bool = False, c: bool = Fal
     (:func:`~hexfail_mj.core.batch_span.batch_span`, by MuJoCo's batch): only it needs one, and the C
     wrapper of :func:`~hexfail_mj.core.loops.run_span`, which takes every field of its NamedTuples as an
     argument, cost 5-10 % of a first flight's compile (29.9 s of CPU against 31.4 s, measured alone).
+
+    ``beside`` (with ``python=True``): a function of the argument types the entry point is compiled for
+    that returns ``[(kernel, argument types), ...]``, callees that a second process compiles into the
+    cache while this one compiles the entry point (:mod:`.beside`).
     """
     if fn is None:
-        return lambda f: kernel(f, inline=inline, python=python, c=c)
-    return _compile(fn, inline, wrappers=python, cls=None if python else _Internal, c=c)
+        return lambda f: kernel(f, inline=inline, python=python, c=c, beside=beside)
+    return _compile(fn, inline, wrappers=python, cls=None if python else _Internal, c=c, beside=beside)
 
 
 def _cached_on_disk(dispatcher, like=None) -> bool:

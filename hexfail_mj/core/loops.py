@@ -15,11 +15,14 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numba import types
 
+from .controllers import command_at
 from .jit import kernel
 from .landing import setpoint_now
 from .libmujoco import forward as _forward
 from .libmujoco import mj_step, mj_step1, mj_step2
+from .paper_controller import add_residual, clipped_speeds
 from .reduce import accumulate
 from .sensors import imu_sample
 from .state import paper_state, rotation
@@ -118,7 +121,39 @@ def fly_span(m, d, split, k0, k1, n_steps, j, tab, pl, runs, me, rec, qpos, qvel
                     act, sensordata, contact_sensors)  # fmt: skip
 
 
-@kernel(python=True)
+def _field(ty, name: str):
+    """The numba type of field ``name`` of NamedTuple type ``ty``."""
+    return ty.types[ty.fields.index(name)]
+
+
+def _row(ty):
+    """The numba type of ``a[i]`` for an array ``a`` of type ``ty``."""
+    return ty.copy(ndim=ty.ndim - 1, layout="C" if ty.layout == "C" else "A")
+
+
+def _compiled_beside(args) -> list:
+    """The kernels :func:`run_span` reaches last, each with the argument types it calls it with, for
+    run_span's argument types ``args``: what a second process compiles while this one types the control
+    step (:mod:`.beside`; ``tests/test_compile.py`` checks them against run_span's own calls)."""
+    i, _, _, _, _, _, _, j, tab, pl, runs, me, rec, qpos, qvel, ctrl, xfrc, _, act, sensordata, contact = args
+    k, f64, dt = types.int64, types.float64, _field(pl, "dt")
+    x, sp, wr, omega, omega_cmd, ctl = (_row(_field(runs, f)) for f in ("x", "sp", "wr", "omega", "omega_cmd", "ctl"))
+    config, saturated, cos_tilt = (_field(runs, f).dtype for f in ("config", "saturated", "R"))
+    setpoint, residual, omega_r_max = (_field(tab, f) for f in ("setpoint", "residual", "omega_r_max"))
+    land_step, td_step, td = (_field(runs, f) for f in ("land_step", "td_step", "td"))
+    return [
+        (command_at, (_field(pl, "features"), tab, config, x, sp, f64, f64, wr, omega, ctl)),
+        (add_residual, (wr, residual, omega_r_max)),
+        (clipped_speeds, (wr, omega_r_max, omega_cmd)),
+        (measure, (i, k, dt, runs, me, cos_tilt)),
+        (record, (j, omega_cmd, omega, saturated, qpos, qvel, rec)),
+        (plant_step, (i, pl, runs, qvel, ctrl, xfrc, act)),
+        (end_reason, (qpos, sensordata, contact)),
+        (landing_end, (i, k, k, dt, setpoint, land_step, td_step, td, qpos, qvel)),
+    ]
+
+
+@kernel(python=True, beside=_compiled_beside)
 def run_span(i, m, d, split, k0, k1, n_steps, j, tab, pl, runs, me, rec, qpos, qvel, ctrl, xfrc, ctrlrange, act,
              sensordata, contact_sensors):  # fmt: skip
     """Steps k0 .. k1 - 1 of run i, whose MuJoCo data is ``d`` (qpos ... sensordata: views of its arrays).
