@@ -23,12 +23,13 @@ loop that lacks a part it uses.
 
 from __future__ import annotations
 
-import inspect
 from typing import NamedTuple
 
-import numpy as np
+import numba
 from numba import types
-from numba.extending import overload
+from numba.core import cgutils
+from numba.core.typing import signature
+from numba.extending import intrinsic
 
 __all__ = ["Features", "PAPER_FLIGHT", "EVERY_FEATURE", "features_for", "when"]
 
@@ -55,8 +56,6 @@ PAPER_FLIGHT = Features()
 #: Every optional part compiled in.
 EVERY_FEATURE = Features(*(1 for _ in Features._fields))
 
-_OPTIONS = dict(no_cpython_wrapper=True, no_cfunc_wrapper=True, _nrt=False, nogil=True)
-
 
 def when(feature: str, fn, otherwise=None):
     """A call of kernel ``fn`` for compiled code, made where the loop is compiled with ``feature``.
@@ -67,27 +66,37 @@ def when(feature: str, fn, otherwise=None):
     only decides what is compiled, and a loop that reaches a part it lacks (a ``Plant.features`` not
     from :func:`features_for`) raises RuntimeError rather than fly without it. ``otherwise``: the value
     that typing sees there, of the type ``fn`` returns.
+
+    A numba intrinsic: it compiles no function of its own in either case (a function per call site and
+    loop, as a numba overload made them, was 0.4-0.9 s of a first flight's compile), and emits the call
+    of ``fn``, or the raise and ``otherwise``.
     """
     index = Features._fields.index(feature)
-    # numba's inliner and overload typing take no *args: the stub, its typing and both implementations
-    # spelt out with fn's parameters
-    params = ", ".join(inspect.signature(fn.py_func).parameters)
-    name = f"{fn.__name__}_when_{feature}"
     message = f"{fn.__name__}: this flight loop is compiled without {feature} (hexfail_mj.core.features)"
-    scope = {"fn": fn, "otherwise": otherwise, "index": index, "NoneType": types.NoneType, "message": message}
-    scope["REACHED"] = np.ones(1, dtype=np.bool_)  # a condition typing cannot fold: off returns otherwise's type
-    exec(  # noqa: S102 - text made here from fn's parameter names
-        f"def {name}(features, {params}):\n    raise TypeError('{name} is called from compiled code only')\n"
-        f"def on(features, {params}):\n    return fn({params})\n"
-        f"def off(features, {params}):\n    if REACHED[0]:\n        raise RuntimeError(message)\n"
-        "    return otherwise\n"
-        f"def select(features, {params}):\n    return off if isinstance(features.types[index], NoneType) else on\n",
-        scope,
-    )
-    call = scope[name]
+    left_out = types.none if otherwise is None else numba.typeof(otherwise)
+
+    def call(typingctx, features, *args):
+        if isinstance(features.types[index], types.NoneType):
+
+            def left(context, builder, sig, llargs):
+                with builder.if_then(cgutils.true_bit):  # reached: the loop lacks the part it needs
+                    context.call_conv.return_user_exc(builder, RuntimeError, (message,))
+                return context.get_dummy_value() if otherwise is None else context.get_constant(left_out, otherwise)
+
+            return signature(left_out, features, types.StarArgTuple.from_types(args)), left
+        fnty = types.Dispatcher(fn)
+        inner = typingctx.resolve_function_type(fnty, tuple(types.unliteral(a) for a in args), {})
+
+        def compiled_in(context, builder, sig, llargs):
+            given = cgutils.unpack_tuple(builder, llargs[1], len(args))  # numba passes *args as one tuple
+            values = [context.cast(builder, v, t, u) for v, t, u in zip(given, args, inner.args, strict=True)]
+            return context.get_function(fnty, inner)(builder, values)
+
+        return signature(inner.return_type, features, types.StarArgTuple.from_types(args)), compiled_in
+
+    call.__name__ = call.__qualname__ = f"{fn.__name__}_when_{feature}"
     call.__module__ = fn.__module__
-    overload(call, inline="always", jit_options=_OPTIONS)(scope["select"])  # in numba's IR: a call or a constant
-    return call
+    return intrinsic(call)
 
 
 def features_for(kind: int, residual: bool, sensors: bool, turbulence: bool) -> Features:

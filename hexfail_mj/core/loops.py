@@ -132,24 +132,24 @@ def _row(ty):
 
 
 def _compiled_beside(args) -> list:
-    """The kernels :func:`run_span` reaches last, each with the argument types it calls it with, for
-    run_span's argument types ``args``: what a second process compiles while this one types the control
-    step (:mod:`.beside`; ``tests/test_compile.py`` checks them against run_span's own calls)."""
+    """Kernels that :func:`run_span` calls, each with the argument types it calls it with, for run_span's
+    argument types ``args``: what a second process compiles, in this order, while this one types the
+    control step (:mod:`.beside`; ``tests/test_compile.py`` checks them against run_span's own calls)."""
     i, _, _, _, _, _, _, j, tab, pl, runs, me, rec, qpos, qvel, ctrl, xfrc, _, act, sensordata, contact = args
     k, f64, dt = types.int64, types.float64, _field(pl, "dt")
     x, sp, wr, omega, omega_cmd, ctl = (_row(_field(runs, f)) for f in ("x", "sp", "wr", "omega", "omega_cmd", "ctl"))
     config, saturated, cos_tilt = (_field(runs, f).dtype for f in ("config", "saturated", "R"))
     setpoint, residual, omega_r_max = (_field(tab, f) for f in ("setpoint", "residual", "omega_r_max"))
     land_step, td_step, td = (_field(runs, f) for f in ("land_step", "td_step", "td"))
-    return [
+    return [  # the control step's command first (this process reaches it some 2 s in), then from the loop's end
         (command_at, (_field(pl, "features"), tab, config, x, sp, f64, f64, wr, omega, ctl)),
         (add_residual, (wr, residual, omega_r_max)),
         (clipped_speeds, (wr, omega_r_max, omega_cmd)),
-        (measure, (i, k, dt, runs, me, cos_tilt)),
-        (record, (j, omega_cmd, omega, saturated, qpos, qvel, rec)),
-        (plant_step, (i, pl, runs, qvel, ctrl, xfrc, act)),
-        (end_reason, (qpos, sensordata, contact)),
         (landing_end, (i, k, k, dt, setpoint, land_step, td_step, td, qpos, qvel)),
+        (end_reason, (qpos, sensordata, contact)),
+        (plant_step, (i, pl, runs, qvel, ctrl, xfrc, act)),
+        (record, (j, omega_cmd, omega, saturated, qpos, qvel, rec)),
+        (measure, (i, k, dt, runs, me, cos_tilt)),
     ]
 
 
