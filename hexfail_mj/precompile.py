@@ -108,7 +108,7 @@ def _main(argv) -> int:
     else:
         print(
             f"hexfail_mj: compiling the flight core into numba's cache ({CACHE_DIR}) for fly, re-planning flights "
-            "and campaigns: once, about a minute",
+            "and campaigns: once, under a minute",
             file=sys.stderr,
         )
     res = precompile()

@@ -25,6 +25,7 @@ import signal
 import subprocess
 import sys
 import threading
+import warnings
 from pathlib import Path
 
 __all__ = ["processes", "start", "finish", "main"]
@@ -83,8 +84,8 @@ def start(jobs):
     """
     if processes() < 2 or not jobs:
         return None
-    if threading.active_count() == 1 and hasattr(os, "fork"):
-        pid = os.fork()
+    pid = _fork() if threading.active_count() == 1 else None
+    if pid is not None:
         if pid == 0:  # the copy
             code = 1
             try:
@@ -105,6 +106,19 @@ def start(jobs):
     except OSError:
         return None
     return p
+
+
+def _fork() -> int | None:
+    """``os.fork()``; None where there is none or it fails. Python 3.12 warns (DeprecationWarning) of a fork
+    in a process with native threads (numpy's BLAS has a pool): the copy calls no BLAS."""
+    if not hasattr(os, "fork"):
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        try:
+            return os.fork()
+        except OSError:
+            return None
 
 
 def finish(p) -> None:

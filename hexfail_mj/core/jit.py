@@ -281,7 +281,7 @@ def announce_compile(dispatcher, like=None) -> None:
         return
     _announced = True
     sys.stderr.write(
-        "hexfail_mj: compiling the flight core once (15-35 s; make install does it beforehand); "
+        "hexfail_mj: compiling the flight core once (10-20 s; make install does it beforehand); "
         "later runs load it from the cache\n"
     )
     sys.stderr.flush()
