@@ -180,20 +180,35 @@ def test_a_compilation_holds_its_kernels_lock(tmp_path):
 def test_kernels_compiled_by_the_second_process_are_what_the_loop_calls_and_inlines(tmp_path):
     """The kernels :mod:`hexfail_mj.core.beside` compiles for a loop, each for the argument types
     ``run_span`` names for it (``loops._compiled_beside``), are the ones the loop calls: compiled first by the
-    second process into an empty cache, the loop then loads each of them (a cache hit, no compilation of
-    its own, one signature), LLVM inlines those marked inline all the same (the loop's code calls none
-    of them), and the flight's record is the one of a loop compiled in one process, bit for bit."""
+    second process (a new interpreter: this one has a second thread) into a cache that lacks them, the loop
+    and its control step then load each of them (a cache hit, no compilation of their own, one signature),
+    LLVM inlines those marked inline all the same (the loop's code calls none of them), and the flight's
+    record is the one of a loop compiled in one process, bit for bit. The cache is a copy of this
+    installation's without the loop, its control step and those kernels, so that only they compile."""
+    import shutil
+
+    cache = tmp_path / "cache" / f"hexfail_mj-{os.path.basename(jit.CACHE_DIR).rsplit('-', 1)[1]}"
+    if os.path.isdir(jit.CACHE_DIR):
+        shutil.copytree(jit.CACHE_DIR, cache, ignore=shutil.ignore_patterns("locks"))
     code = """
-        import json, os, re, sys, numba, numpy as np
+        import json, os, re, sys, threading, time, numba, numpy as np
+        from pathlib import Path
         from numba.core import event
-        from hexfail_mj.core import beside, loops
+        from hexfail_mj.core import beside, jit, loops
+        from hexfail_mj.core.step import control_step
         from hexfail_mj.sim.flight import FlightConfig, finish_flight, prepare_flight
         fs = prepare_flight(FlightConfig(failed=(1, 3, 5), at_s=0.05, duration_s=0.2))
         head = (fs.model._address, fs.data._address, fs.split)
         args = (0, *head, 0, fs.n_steps + 1, fs.n_steps, 0, *fs.tail)
         jobs = loops._compiled_beside(tuple(numba.typeof(a) for a in args))
+        for kernel in [loops.run_span, control_step] + [k for k, _ in jobs]:
+            fn = kernel.py_func
+            for f in Path(jit.CACHE_DIR).rglob(f"{fn.__module__.rsplit('.', 1)[1]}.{fn.__qualname__}-*"):
+                f.unlink()
         os.environ["HEXFAIL_MJ_COMPILE_PROCESSES"] = "2"
-        assert beside.start(jobs).wait() == 0
+        threading.Thread(target=time.sleep, args=(60,), daemon=True).start()
+        child = beside.start(jobs)
+        assert not isinstance(child, beside._Forked) and child.wait() == 0
         os.environ["HEXFAIL_MJ_COMPILE_PROCESSES"] = "1"
         compiled = []
         class Seen(event.Listener):
@@ -222,7 +237,7 @@ def test_kernels_compiled_by_the_second_process_are_what_the_loop_calls_and_inli
                        text=True, timeout=900)  # fmt: skip
     assert r.returncode == 0, r.stderr
     seen = json.loads(r.stdout)
-    assert "run_span" in seen["compiled"] and "control_step" in seen["compiled"]
+    assert {"run_span", "control_step"} <= set(seen["compiled"])
     assert not set(seen["jobs"]) & set(seen["compiled"])
     assert sorted(seen["jobs"]) == sorted(["command_at", "add_residual", "clipped_speeds", "measure", "record",
                                            "plant_step", "end_reason", "landing_end"])  # fmt: skip
