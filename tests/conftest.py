@@ -37,6 +37,7 @@ SPLIT_BY = {"test_resume_from_every_state_ends_with_the_same_files": ("mode", "s
 FIRST = (
     "test_bench.py::test_bench_quick_json_shape",
     "test_simulate.py::test_reproduce_writes_figures",
+    "test_compile.py::test_kernels_compiled_by_the_second_process_are_what_the_loop_calls_and_inlines",
     "test_cluster.py::test_scheduler_started_apart_with_ctrl_c_and_resume",
     "test_cluster.py::test_resume_from_every_state_ends_with_the_same_files",
     "test_cluster.py::test_two_local_workers_match_in_process",
