@@ -416,13 +416,16 @@ def test_nothing_flown_and_no_earlier_rate(tiny, tmp_path):
 def test_ctrl_c_while_the_local_cluster_starts(tmp_path):
     """The terminal's Ctrl-C (SIGINT to the campaign's whole process group) while --workers 2 starts its
     LocalCluster: one line on stderr, exit 130, nothing written in --out, and no process of the cluster left.
-    The campaign runs in a session of its own, as under a terminal; it starts no process before the cluster,
-    so its first child python running Dask's LocalCluster (or multiprocessing's) marks the start."""
+    The campaign runs in a session of its own, as under a terminal, and with SIGINT's default action, as a
+    terminal gives it: a shell starts a background job (``make test &``) with SIGINT ignored, which every
+    child inherits and Python then keeps (it would finish the campaign); it starts no process before the
+    cluster, so its first child python running Dask's LocalCluster (or multiprocessing's) marks the start."""
     import psutil
 
     out = tmp_path / "c"
     cmd = [sys.executable, "-m", "hexfail_mj.campaign", *TINY, "--workers", "2", "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
     try:
         me, cluster = psutil.Process(proc.pid), []
         for _ in range(6000):  # 60 s at most
