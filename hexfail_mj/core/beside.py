@@ -10,7 +10,7 @@ Each kernel's lock (:func:`~hexfail_mj.core.jit.kernel_lock`) decides who compil
 the other then loads it from the cache (LLVM still inlines it, :func:`~hexfail_mj.core.jit.kernel`), so the
 machine code is the same whoever compiled what (``tests/test_compile.py``), and nothing is compiled twice. A
 first ``fly --fail 1,3,5 --duration 1`` from an empty cache, three runs of each interleaved on this project's
-2-core machine: 17.8-19.2 s in one process, 14.4-15.7 s with a second interpreter, 11.5-14.6 s with a fork
+2-core machine: 17.2-20.0 s in one process, 14.4-15.7 s with a second interpreter, 11.5-14.6 s with a fork
 (:func:`start`). The second process is started only where there is a second core (``os.sched_getaffinity``)
 and ``HEXFAIL_MJ_COMPILE_PROCESSES`` is not ``1``.
 """
@@ -35,11 +35,11 @@ _MAIN = "import sys; from hexfail_mj.core.beside import main; sys.exit(main())"
 
 
 def processes() -> int:
-    """How many processes compile a loop: ``HEXFAIL_MJ_COMPILE_PROCESSES`` if set (1: this one alone), else 2
-    where this process may run on two cores or more, else 1."""
+    """How many processes compile a loop, 1 or 2: ``HEXFAIL_MJ_COMPILE_PROCESSES`` if set (1: this one
+    alone; more: 2, there is one second process), else 2 where this process may run on two cores or more."""
     value = os.environ.get("HEXFAIL_MJ_COMPILE_PROCESSES", "").strip()
     if value.isdigit() and int(value) >= 1:
-        return int(value)
+        return min(int(value), 2)
     try:
         cores = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):

@@ -54,7 +54,7 @@ from numba.core import types as nbtypes
 from numba.core.compiler_lock import global_compiler_lock
 from numba.core.target_extension import resolve_dispatcher_from_str
 
-from . import beside
+from . import beside as second_process
 
 __all__ = ["kernel", "announce_compile", "entry_point", "kernel_lock", "CACHE_DIR"]
 
@@ -135,23 +135,15 @@ class _Kernel(resolve_dispatcher_from_str("cpu")):
             return super().compile(sig)
         with global_compiler_lock, kernel_lock(self):
             helper = None
-            if self._beside is not None and not self._on_disk(tuple(args)):
-                helper = beside.start(self._beside(tuple(args)))
+            if self._beside is not None and not _cached_on_disk(self, args=tuple(args)):
+                helper = second_process.start(self._beside(tuple(args)))
             try:
                 entry = super().compile(sig)
             finally:
-                beside.finish(helper)
+                second_process.finish(helper)
             if self._always_inline:
                 _mark_always_inline(self.overloads[tuple(args)])
             return entry
-
-    def _on_disk(self, args) -> bool:
-        """Whether numba's cache holds a compilation for argument types ``args`` (see :func:`_cached_on_disk`)."""
-        try:
-            index = self._cache._cache_file._load_index()
-        except Exception:  # noqa: BLE001 - numba internals differ between versions
-            return True
-        return any(tuple(key[0]) == args for key in index)
 
 
 def _mark_always_inline(cres) -> None:
@@ -242,18 +234,21 @@ def kernel(fn=None, *, inline: bool = False, python: bool = False, c: bool = Fal
     return _compile(fn, inline, wrappers=python, cls=None if python else _Internal, c=c, beside=beside)
 
 
-def _cached_on_disk(dispatcher, like=None) -> bool:
+def _cached_on_disk(dispatcher, like=None, args=None) -> bool:
     """Whether numba's on-disk cache holds a valid compilation of ``dispatcher`` (private API:
     when it cannot tell, it answers True); ``like``: one whose arguments include a value of
-    ``like``'s numba type."""
+    ``like``'s numba type; ``args``: one for exactly these argument types."""
     try:
         index = dispatcher._cache._cache_file._load_index()
     except Exception:  # noqa: BLE001 - numba internals differ between versions
         return True
+    signatures = [tuple(key[0]) for key in index]
+    if args is not None:
+        return tuple(args) in signatures
     if like is None:
-        return bool(index)
+        return bool(signatures)
     ty = numba.typeof(like)
-    return any(ty in key[0] for key in index)
+    return any(ty in sig for sig in signatures)
 
 
 def _compiled(dispatcher, like=None) -> bool:
