@@ -142,3 +142,31 @@ def test_eq29_null_space_basis_and_case_combinations(p):
     np.testing.assert_array_equal(np.array([0, 1, 0, 1]) @ n, [0, 1, 0, 1, 0, 1])  # Case 5
     np.testing.assert_array_equal(np.array([1, 0, 0, 1]) @ n, [0, 0, 1, 0, 0, 1])  # Case 4
     np.testing.assert_array_equal(np.array([0, 1, -1, 1]) @ n, [0, 0, 0, 1, -1, 1])  # Case 7 (printed ..., -1)
+
+
+def test_a_kept_trim_is_the_one_computed_for_its_own_arguments(p):
+    """find_trim keeps its trims (every flight and model asks again): what it returns again is the
+    first answer, read-only so that no caller changes another's; an airframe or an argument that
+    differs in anything gets its own trim, and a set without one raises every time."""
+    import dataclasses
+
+    from hexfail_mj.analysis.trim import _trim
+
+    first, again = find_trim((0,), p), find_trim([0, 0], p)
+    assert again is first and not first.omega_sq.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        first.omega_sq[1] = 0.0
+    fresh = _trim((0,), p, True, None, None)  # computed, not kept
+    np.testing.assert_array_equal(first.omega_sq, fresh.omega_sq)
+    assert fresh.omega_sq.flags.writeable
+    # Case 1's trim needs 4 rotors at sqrt(m g / (4 b)): a limit just below it has no hover, one above does
+    need = omega_of(p, 4)
+    slower = dataclasses.replace(p, omega_max=0.999 * need)
+    for _ in range(2):
+        with pytest.raises(NoHoverTrimError, match="rotor speeds <= "):
+            find_trim((0,), slower)
+    assert find_trim((0,), dataclasses.replace(p, omega_max=1.001 * need)).yaw == "balanced"
+    half = find_trim((0,), p, effectiveness=np.r_[1.0, 1.0, 1.0, 1.0, 1.0, 0.5])
+    assert half is not first and not half.effectiveness.flags.writeable
+    stuck = find_trim((0,), p, stuck={0: 0.25 * float(first.omega_sq[1])})
+    assert stuck.omega_sq[0] > 0.0 and stuck is not first
