@@ -68,30 +68,35 @@ def eom(
         Omega_R and its time derivative, for the gyroscopic torque (Eq 15)
         and the yaw counter torque (Eq 16).
     """
-    _, _, _, phi, theta, psi, u, v, w, pr, q, r = x
-    T, Mphi, Mtheta, Mpsi = u_fm
-    R = rotation_b2i(phi, theta, psi)
+    _, _, _, phi, theta, psi, u, v, w, pr, q, r = np.asarray(x, dtype=float).tolist()
+    T, Mphi, Mtheta, Mpsi = np.asarray(u_fm, dtype=float).tolist()
     sf, cf = math.sin(phi), math.cos(phi)
     st, ct = math.sin(theta), math.cos(theta)
+    sp, cp = math.sin(psi), math.cos(psi)
     V = math.sqrt(u * u + v * v + w * w)
     m, g = p.m, p.g
-    out = np.empty(12)
-    out[0:3] = R @ np.array([u, v, w])  # A1-A3
-    out[3] = pr + (sf * q + cf * r) * st / ct  # A4
-    out[4] = cf * q - sf * r  # A5
-    out[5] = (sf * q + cf * r) / ct  # A6
-    out[6] = v * r - q * w - g * st - (p.K_T + p.K_D * V) / m * u  # A7
-    out[7] = pr * w - r * u + g * sf * ct - (p.K_T + p.K_D * V) / m * v  # A8
-    out[8] = q * u - pr * v + g * cf * ct - T / m - p.K_D * V / m * w  # A9
+    drag = (p.K_T + p.K_D * V) / m
     Jr = p.J_r
     M_yaw = Mpsi - Jr * omega_R_dot - p.yaw_damping * r  # Eq 16, and the yaw damping (not in the paper)
+    out = [
+        ct * cp * u + (cp * sf * st - cf * sp) * v + (sf * sp + cf * cp * st) * w,  # A1-A3: R_B2I (u, v, w)
+        ct * sp * u + (cf * cp + sf * st * sp) * v + (cf * st * sp - sf * cp) * w,  # (rotation_b2i's rows)
+        -st * u + ct * sf * v + ct * cf * w,
+        pr + (sf * q + cf * r) * st / ct,  # A4
+        cf * q - sf * r,  # A5
+        (sf * q + cf * r) / ct,  # A6
+        v * r - q * w - g * st - drag * u,  # A7
+        pr * w - r * u + g * sf * ct - drag * v,  # A8
+        q * u - pr * v + g * cf * ct - T / m - p.K_D * V / m * w,  # A9
+    ]
     if not p.is_diagonal:  # Euler's equations with the whole tensor: I w' = M - w x (I w + J_r Omega_R k)
         I = p.inertia_tensor
         w_b = np.array([pr, q, r])
         h = I @ w_b + np.array([0.0, 0.0, Jr * omega_R_rad_s])
-        out[9:12] = np.linalg.solve(I, np.array([Mphi, Mtheta, M_yaw]) - np.cross(w_b, h))
-        return out
-    out[9] = (p.Iyy - p.Izz) / p.Ixx * q * r + (Mphi - Jr * q * omega_R_rad_s) / p.Ixx  # A10
-    out[10] = (p.Izz - p.Ixx) / p.Iyy * pr * r + (Mtheta + Jr * pr * omega_R_rad_s) / p.Iyy  # A11
-    out[11] = (p.Ixx - p.Iyy) / p.Izz * pr * q + M_yaw / p.Izz  # A12
-    return out
+        return np.array(out + list(np.linalg.solve(I, np.array([Mphi, Mtheta, M_yaw]) - np.cross(w_b, h))))
+    out += [
+        (p.Iyy - p.Izz) / p.Ixx * q * r + (Mphi - Jr * q * omega_R_rad_s) / p.Ixx,  # A10
+        (p.Izz - p.Ixx) / p.Iyy * pr * r + (Mtheta + Jr * pr * omega_R_rad_s) / p.Iyy,  # A11
+        (p.Ixx - p.Iyy) / p.Izz * pr * q + M_yaw / p.Izz,  # A12
+    ]
+    return np.array(out)
