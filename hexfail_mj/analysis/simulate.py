@@ -182,6 +182,7 @@ def simulate_nonlinear(
                 rtol=rtol,
                 atol=atol,
                 method="DOP853",
+                first_step=(k + 1) * period - k * period,  # the whole period first (shortened if its error asks)
             )
             x = sol.y[:, -1]
             X_list.append(x)
@@ -265,7 +266,8 @@ def simulate_lagged(
         Y_list, y = [y0], y0
         for k in range(n_steps):
             cmd = rotor_command(tab, 0, y[:12]) * alive
-            sol = solve_ivp(rhs, (k * period, (k + 1) * period), y, args=(cmd,), rtol=rtol, atol=atol, method="DOP853")
+            t0, t1 = k * period, (k + 1) * period  # the whole period first (DOP853 shortens it if its error asks)
+            sol = solve_ivp(rhs, (t0, t1), y, args=(cmd,), rtol=rtol, atol=atol, method="DOP853", first_step=t1 - t0)
             y = sol.y[:, -1]
             Y_list.append(y)
         t, Y = np.arange(n_steps + 1) * period, np.array(Y_list)
