@@ -1,6 +1,6 @@
 """``python -m hexfail_mj.bench``: speed figures (printed, ``--json`` too), checked against nothing.
 
-1. Closed-loop step cost (:mod:`hexfail_mj.bench_loop`): a 10 s flight at 1 kHz
+1. Closed-loop step cost (:mod:`hexfail_mj.bench_loop`): a 10 s flight at 1 kHz (``--quick``: 2 s)
    with the paper's controller (``fly``'s compiled loop,
    ``FlightRecord.loop_wall_s``), next to MuJoCo's own C loop
    ``mj_step(model, data, nstep=N)`` on the same model (the speed limit) and a
@@ -263,7 +263,8 @@ def build_parser() -> ArgumentParser:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--repeats", type=int, default=5, help="repeats per figure (median; default 5)")
     ap.add_argument("--quick", action="store_true",
-                    help="fewer repeats, smaller campaigns, a 3-s video; of the cold start, fly's alone")  # fmt: skip
+                    help="one repeat, 2-s flights, smaller campaigns, a 3-s video; of the cold start, fly's "
+                         "alone")  # fmt: skip
     return ap
 
 
@@ -278,9 +279,10 @@ def _main(argv) -> int:
     except GLUnavailableError as e:
         raise UsageError(str(e)) from None
     reps = 1 if args.quick else args.repeats
-    res = closed_loop(reps)
-    res["closed_loop_octo"] = closed_loop(reps, "octo-x", (1, 2))
-    res["closed_loop_controllers"] = controller_loops(reps)
+    flight_s = 2.0 if args.quick else 10.0
+    res = closed_loop(reps, duration_s=flight_s)
+    res["closed_loop_octo"] = closed_loop(reps, "octo-x", (1, 2), duration_s=flight_s)
+    res["closed_loop_controllers"] = controller_loops(reps, flight_s)
     res.update(compile_and_startup(entry_points=not args.quick))
     res["campaign"] = campaign((32, 64) if args.quick else (256, 1024), max(1, reps // 2 + 1))
     res["campaign_octo"] = campaign((32,) if args.quick else (256,), max(1, reps // 2 + 1), 2.0, "octo-x", (1, 2))

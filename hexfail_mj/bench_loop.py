@@ -56,9 +56,9 @@ def vehicle(name: str, profile_name: str = "paper"):
 
 
 def closed_loop(repeats: int, airframe: str = "paper", failed=(1, 3, 5), controller: str = "paper",
-                lqr: str = "paper", profile_name: str = "paper") -> dict:  # fmt: skip
-    """Step cost of flight.fly (``failed`` on ``airframe``, 10 s at 1 kHz) against MuJoCo's C loop on the same
-    model (Table 1's 1,3,5 by default; the octocopter's 1,2 beside it).
+                lqr: str = "paper", profile_name: str = "paper", duration_s: float = 10.0) -> dict:  # fmt: skip
+    """Step cost of flight.fly (``failed`` on ``airframe``, ``duration_s`` at 1 kHz, the kill at 2 s) against
+    MuJoCo's C loop on the same model (Table 1's 1,3,5 by default; the octocopter's 1,2 beside it).
 
     ``closed_loop_step_us`` is fly()'s stepping loop alone
     (``FlightRecord.loop_wall_s``: the compiled loop, controller and plant
@@ -77,7 +77,8 @@ def closed_loop(repeats: int, airframe: str = "paper", failed=(1, 3, 5), control
     from .sim.flight import FlightConfig, fly
     from .sim.model import load_model
 
-    cfg = FlightConfig(failed=failed, airframe=vehicle(airframe, profile_name), controller=controller, lqr=lqr)
+    cfg = FlightConfig(failed=failed, airframe=vehicle(airframe, profile_name), controller=controller, lqr=lqr,
+                       duration_s=duration_s, at_s=min(2.0, duration_s / 2))  # fmt: skip
     K = design_lqr(p=cfg.airframe).K if lqr == "paper" else None
     steps = int(round(cfg.duration_s / cfg.timestep_s))
     fly(cfg, K=K)  # warm: imports, compiled code loaded
@@ -109,11 +110,11 @@ def closed_loop(repeats: int, airframe: str = "paper", failed=(1, 3, 5), control
     }
 
 
-def controller_loops(repeats: int) -> dict:
+def controller_loops(repeats: int, duration_s: float = 10.0) -> dict:
     """:func:`closed_loop` of Table 1's 1,3,5 for each of :data:`CONTROLLERS`: its step cost and its ratio to
     MuJoCo's C loop (``closed_loop_vs_c``; target <= 1.3x each)."""
     out = {}
     for name, (controller, lqr, prof) in CONTROLLERS.items():
-        r = closed_loop(repeats, controller=controller, lqr=lqr, profile_name=prof)
+        r = closed_loop(repeats, controller=controller, lqr=lqr, profile_name=prof, duration_s=duration_s)
         out[name] = {k: r[k] for k in ("closed_loop_step_us", "c_step_us", "closed_loop_vs_c")}
     return out

@@ -60,16 +60,19 @@ def test_bench_bad_input(capsys):
 def test_precompile_reports_every_entry_point_and_a_second_run_compiles_nothing():
     """``python -m hexfail_mj.precompile --json`` (what ``bench`` times per entry point, ``compile_s``):
     both loops of :mod:`hexfail_mj.core.features` and both campaign kernels; run again, everything loads
-    from numba's cache (in the suite's cache, warm after ``make install``: the first run compiles
-    nothing either, a fresh checkout's compiles them)."""
+    from numba's cache. The suite's cache is warm after ``make install`` (its precompile was the first
+    run): then this run is the second, and compiles nothing; in a cache it finds cold, it runs twice."""
     import subprocess
     import sys
 
     cmd = [sys.executable, "-m", "hexfail_mj.precompile", "--json"]
-    runs = [subprocess.run(cmd, capture_output=True, text=True, timeout=900) for _ in range(2)]
-    assert [r.returncode for r in runs] == [0, 0], runs[0].stderr
-    first, again = (json.loads(r.stdout) for r in runs)
-    assert list(first) == ["fly", "replan", "python_controller", "python_controller_noise", "eom_command", "campaign",
-                           "campaign_every_feature"]
+    runs = [subprocess.run(cmd, capture_output=True, text=True, timeout=900)]
+    assert runs[0].returncode == 0, runs[0].stderr
+    if any(v["compiled"] for v in json.loads(runs[0].stdout).values()):
+        runs.append(subprocess.run(cmd, capture_output=True, text=True, timeout=900))
+        assert runs[1].returncode == 0, runs[1].stderr
+    first, again = json.loads(runs[0].stdout), json.loads(runs[-1].stdout)
+    assert list(first) == list(again) == ["fly", "replan", "python_controller", "python_controller_noise",
+                                          "eom_command", "campaign", "campaign_every_feature"]  # fmt: skip
     assert not any(v["compiled"] for v in again.values())
-    assert "loading the flight core from numba's cache" in runs[1].stderr
+    assert "loading the flight core from numba's cache" in runs[-1].stderr
