@@ -99,7 +99,9 @@ _cached_modules: dict = {}
 
 
 def pytest_collection_modifyitems(config, items):
-    if getattr(config.option, "dist", "no") != "loadgroup":
+    # the units are made where the tests are collected: on each xdist worker, where xdist has set option.dist to
+    # "no" and option.loadgroup to whether the run is --dist loadgroup (the controller schedules the workers' order)
+    if not (getattr(config.option, "loadgroup", False) or getattr(config.option, "dist", "no") == "loadgroup"):
         return
     units = _units(items)
     rank = {}
