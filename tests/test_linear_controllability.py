@@ -219,6 +219,31 @@ def test_lqr_refuses_uncontrollable_pair(p):
         design_lqr(state_matrix(p), Bc(p, 1))
 
 
+def test_a_kept_lqr_design_is_the_one_of_its_own_matrices(p):
+    """design_lqr keeps its designs (every flight asks again): the same (A, B, Q, R) returns the first design,
+    read-only; a Q that differs in one entry gets its own gain, equal to python-control's for that Q; an
+    uncontrollable pair raises every time."""
+    import control
+
+    from hexfail_mj.analysis.lqr import _design
+
+    first = design_lqr(p=p)
+    assert design_lqr(state_matrix(p), input_matrix(p).copy(), PAPER_Q.copy(), PAPER_R) is first
+    assert not first.K.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        first.K[0, 0] = 0.0
+    np.testing.assert_array_equal(first.K, _design.__wrapped__(state_matrix(p), input_matrix(p), PAPER_Q, PAPER_R).K)
+    Q = PAPER_Q.copy()
+    Q[5, 5] = 4.0
+    other = design_lqr(state_matrix(p), input_matrix(p), Q, PAPER_R)
+    np.testing.assert_allclose(other.K, control.lqr(state_matrix(p), input_matrix(p), Q, PAPER_R)[0], rtol=1e-9,
+                               atol=1e-10)  # fmt: skip
+    assert np.abs(other.K - first.K).max() > 1e-3
+    for _ in range(2):
+        with pytest.raises(NotStabilizableError, match="not stabilisable"):
+            design_lqr(state_matrix(p), Bc(p, 1))
+
+
 def test_lqr_decouples_yaw(K):
     """Thrust/roll/pitch rows have no psi or r gain: yaw loss leaves them intact."""
     assert np.abs(K[:3, [5, 11]]).max() < 1e-9

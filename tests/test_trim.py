@@ -156,7 +156,7 @@ def test_a_kept_trim_is_the_one_computed_for_its_own_arguments(p):
     assert again is first and not first.omega_sq.flags.writeable
     with pytest.raises(ValueError, match="read-only"):
         first.omega_sq[1] = 0.0
-    fresh = _trim((0,), p, True, None, None)  # computed, not kept
+    fresh = _trim.__wrapped__((0,), p, True, None, None)  # computed, not kept
     np.testing.assert_array_equal(first.omega_sq, fresh.omega_sq)
     assert fresh.omega_sq.flags.writeable
     # Case 1's trim needs 4 rotors at sqrt(m g / (4 b)): a limit just below it has no hover, one above does

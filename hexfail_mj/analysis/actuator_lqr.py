@@ -82,6 +82,7 @@ from scipy.linalg import expm, solve_continuous_are, solve_discrete_are
 
 from .airframe import PAPER, Airframe
 from .controller import make_controller
+from .kept import kept
 from .linear_model import input_matrix, state_matrix
 from .lqr import PAPER_Q, PAPER_R, NotStabilizableError
 
@@ -199,6 +200,7 @@ def sampled_cost(A, B, Q, R, period_s: float):
     return Phi[:n, :n], Phi[:n, n:], Qd[:n, :n], Qd[n:, n:], Qd[:n, n:]
 
 
+@kept(64, errors=(NotStabilizableError,))  # every flight with --lqr actuator designs again (kept.py)
 def design_actuator_lqr(
     p: Airframe = PAPER,
     control_rate_hz: float | None = 1000.0,

@@ -22,6 +22,7 @@ from scipy.linalg import solve_continuous_are
 
 from .airframe import PAPER, Airframe
 from .controllability import is_stabilizable
+from .kept import kept
 from .linear_model import input_matrix, state_matrix
 
 __all__ = ["PAPER_Q", "PAPER_R", "LQRDesign", "design_lqr", "NotStabilizableError"]
@@ -58,11 +59,28 @@ def design_lqr(
     ------
     NotStabilizableError
         (A, B) not stabilisable, or the returned gain does not stabilise.
+
+    Notes
+    -----
+    The design is a function of (A, B, Q, R) alone, and every flight asks for it again: the last
+    :data:`LQR_CACHE_SIZE` are kept (:func:`~hexfail_mj.analysis.kept.kept`), with read-only arrays, so
+    that no caller changes another's gain.
     """
     if A is None or B is None:
         if p is None:
             raise ValueError("give A and B, or the parameters p")
         A, B = state_matrix(p), input_matrix(p)
+    return _design(np.asarray(A, dtype=float), np.asarray(B, dtype=float), np.asarray(Q, dtype=float),
+                   np.asarray(R, dtype=float))  # fmt: skip
+
+
+#: How many designs :func:`design_lqr` keeps: every flight designs its gain again, for a few airframes.
+LQR_CACHE_SIZE = 256
+
+
+@kept(LQR_CACHE_SIZE, errors=(NotStabilizableError,))
+def _design(A, B, Q, R) -> LQRDesign:
+    """:func:`design_lqr` computed."""
     if not is_stabilizable(A, B):
         raise NotStabilizableError("(A, B) is not stabilisable: no LQR gain exists")
     P = solve_continuous_are(A, B, Q, R)

@@ -39,7 +39,6 @@ says how large that force is). A flat airframe takes the paper's path exactly.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from collections.abc import Iterable
 
@@ -47,6 +46,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 from .airframe import PAPER, Airframe
+from .kept import kept
 from .transformation import authority_rank, authority_scale, linear_transformation
 
 __all__ = ["Trim", "find_trim", "NoHoverTrimError", "failure_mask"]
@@ -263,45 +263,29 @@ def find_trim(
     -----
     The trim is a function of its arguments alone, and every flight, campaign set, model and
     classification asks for it again (a model's hover keyframe, a re-planned controller, each of a
-    campaign's runs): the last :data:`TRIM_CACHE_SIZE` are kept (the airframe is a frozen value),
+    campaign's runs): the last :data:`TRIM_CACHE_SIZE` are kept (:func:`~hexfail_mj.analysis.kept.kept`),
     and a kept trim's arrays are read-only, so that no caller can change another's.
     """
     failed = tuple(sorted(set(int(i) for i in failed)))
-    eta = None if effectiveness is None else tuple(float(v) for v in np.asarray(effectiveness, dtype=float).ravel())
+    eta = None if effectiveness is None else np.asarray(effectiveness, dtype=float)
     held = None if not stuck else tuple(sorted((int(i), float(t)) for i, t in stuck.items()))
-    found = _kept_trim(failed, p, bool(allow_yaw_release), eta, held)
-    if isinstance(found, NoHoverTrimError):
-        raise NoHoverTrimError(*found.args)
-    return found
+    return _trim(failed, p, bool(allow_yaw_release), eta, held)
 
 
 #: How many trims :func:`find_trim` keeps (a 12-rotor airframe's 4095 failure sets would fill it once).
 TRIM_CACHE_SIZE = 4096
 
 
-@functools.lru_cache(maxsize=TRIM_CACHE_SIZE)
-def _kept_trim(failed, p, allow_yaw_release, effectiveness, stuck):
-    """:func:`_trim` of hashable arguments, kept; a set with no trim keeps its error (returned, not raised)."""
-    try:
-        trim = _trim(failed, p, allow_yaw_release, None if effectiveness is None else np.array(effectiveness),
-                     None if stuck is None else dict(stuck))  # fmt: skip
-    except NoHoverTrimError as e:
-        return e
-    for a in (trim.omega_sq, trim.effectiveness):
-        if a is not None:
-            a.flags.writeable = False
-    return trim
-
-
+@kept(TRIM_CACHE_SIZE, errors=(NoHoverTrimError,))
 def _trim(failed: tuple[int, ...], p: Airframe, allow_yaw_release: bool, effectiveness, stuck) -> Trim:
-    """:func:`find_trim` computed (``failed``: sorted 0-based indices)."""
+    """:func:`find_trim` computed (``failed``: sorted 0-based indices; ``stuck``: sorted (rotor, t) pairs)."""
     n = p.n_rotors
     zero = failure_mask(failed, n) == 0.0
     eta = None if effectiveness is None else np.asarray(effectiveness, dtype=float).copy()
     W = p.mixer() if eta is None else p.mixer() * eta
     rhs = np.array([p.weight, 0.0, 0.0, 0.0])
     fixed = np.zeros(n)
-    for i, t in (stuck or {}).items():  # a stuck rotor's wrench is given, not chosen
+    for i, t in stuck or ():  # a stuck rotor's wrench is given, not chosen
         fixed[int(i)] = float(t)
         if eta is not None:
             eta[int(i)] = 1.0
