@@ -242,6 +242,12 @@ def test_a_kept_lqr_design_is_the_one_of_its_own_matrices(p):
     for _ in range(2):
         with pytest.raises(NotStabilizableError, match="not stabilisable"):
             design_lqr(state_matrix(p), Bc(p, 1))
+    from hexfail_mj.analysis.actuator_lqr import design_actuator_lqr
+
+    kept_one = design_actuator_lqr(p, 1000.0, PAPER_Q)
+    assert design_actuator_lqr(p, 1000.0, PAPER_Q.copy()) is kept_one
+    listed = design_actuator_lqr(p, 1000.0, PAPER_Q.tolist())  # not hashable, not an array: computed, not kept
+    np.testing.assert_array_equal(listed.K_x, kept_one.K_x)
 
 
 def test_lqr_decouples_yaw(K):

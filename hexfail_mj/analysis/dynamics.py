@@ -26,18 +26,19 @@ def omega_R(omega: np.ndarray, p: Airframe) -> float:
     return float(p.spin_axis_sign() @ np.asarray(omega))
 
 
+def _b2i_rows(cf: float, sf: float, ct: float, st: float, cp: float, sp: float) -> tuple:
+    """The rows of R_B2I (3-2-1) from the cosines and sines of phi, theta, psi, as Python floats."""
+    return (
+        (ct * cp, cp * sf * st - cf * sp, sf * sp + cf * cp * st),
+        (ct * sp, cf * cp + sf * st * sp, cf * st * sp - sf * cp),
+        (-st, ct * sf, ct * cf),
+    )
+
+
 def rotation_b2i(phi: float, theta: float, psi: float) -> np.ndarray:
     """R_B2I of the 3-2-1 sequence (the matrix of Eq A1-A3)."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    return np.array(
-        [
-            [ct * cp, cp * sf * st - cf * sp, sf * sp + cf * cp * st],
-            [ct * sp, cf * cp + sf * st * sp, cf * st * sp - sf * cp],
-            [-st, ct * sf, ct * cf],
-        ]
-    )
+    return np.array(_b2i_rows(math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi),
+                              math.sin(psi)))  # fmt: skip
 
 
 def euler_from_rotation(R: np.ndarray) -> tuple[float, float, float]:
@@ -78,10 +79,11 @@ def eom(
     drag = (p.K_T + p.K_D * V) / m
     Jr = p.J_r
     M_yaw = Mpsi - Jr * omega_R_dot - p.yaw_damping * r  # Eq 16, and the yaw damping (not in the paper)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = _b2i_rows(cf, sf, ct, st, cp, sp)
     out = [
-        ct * cp * u + (cp * sf * st - cf * sp) * v + (sf * sp + cf * cp * st) * w,  # A1-A3: R_B2I (u, v, w)
-        ct * sp * u + (cf * cp + sf * st * sp) * v + (cf * st * sp - sf * cp) * w,  # (rotation_b2i's rows)
-        -st * u + ct * sf * v + ct * cf * w,
+        r00 * u + r01 * v + r02 * w,  # A1-A3: R_B2I (u, v, w)
+        r10 * u + r11 * v + r12 * w,
+        r20 * u + r21 * v + r22 * w,
         pr + (sf * q + cf * r) * st / ct,  # A4
         cf * q - sf * r,  # A5
         (sf * q + cf * r) / ct,  # A6

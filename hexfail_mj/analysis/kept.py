@@ -73,7 +73,12 @@ def kept(maxsize: int, errors: tuple = ()):
 
         @functools.wraps(fn)
         def call(*args, **kwargs):
-            out = computed(tuple(_key(a) for a in args), tuple(sorted((k, _key(v)) for k, v in kwargs.items())))
+            key = tuple(_key(a) for a in args), tuple(sorted((k, _key(v)) for k, v in kwargs.items()))
+            try:
+                hash(key)
+            except TypeError:  # an argument that is neither a value nor an array (a list, a dict): computed
+                return fn(*args, **kwargs)
+            out = computed(*key)
             if isinstance(out, _Raised):
                 raise type(out.error)(*out.error.args)
             return out

@@ -70,8 +70,7 @@ def design_lqr(
         if p is None:
             raise ValueError("give A and B, or the parameters p")
         A, B = state_matrix(p), input_matrix(p)
-    return _design(np.asarray(A, dtype=float), np.asarray(B, dtype=float), np.asarray(Q, dtype=float),
-                   np.asarray(R, dtype=float))  # fmt: skip
+    return _design(*(np.asarray(M, dtype=float) for M in (A, B, Q, R)))
 
 
 #: How many designs :func:`design_lqr` keeps: every flight designs its gain again, for a few airframes.

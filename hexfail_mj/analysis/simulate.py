@@ -175,14 +175,15 @@ def simulate_nonlinear(
             wR = float(spin @ omega)
             wR_dot = (wR - wR_prev) / period if k > 0 else 0.0
             wR_prev = wR
+            t0, t1 = k * period, (k + 1) * period  # the whole period first (DOP853 shortens it if its error asks)
             sol = solve_ivp(
                 lambda _t, y, u=wrench, a=wR, a_dot=wR_dot: eom(y, u, p, a, a_dot),
-                (k * period, (k + 1) * period),
+                (t0, t1),
                 x,
                 rtol=rtol,
                 atol=atol,
                 method="DOP853",
-                first_step=(k + 1) * period - k * period,  # the whole period first (shortened if its error asks)
+                first_step=t1 - t0,
             )
             x = sol.y[:, -1]
             X_list.append(x)
