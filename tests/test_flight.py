@@ -266,6 +266,21 @@ def test_sampled_loop_stability_matches_mujoco():
     assert fly(unstable).end_reason == "attitude_lost"
 
 
+def test_sampled_loop_of_a_period_too_long_for_a_float():
+    """Slower, the loop's growth over a period, |Phi - Gamma K| ~ e^(|s| T), grows without bound (1 Hz: 2.9e3);
+    at 1e-38 Hz (a period of 1e38 s) it exceeds a float: the spectral radius is infinite, and the actuator-aware
+    design refuses that rate with its own error (no NaN reaches an eigenvalue or Riccati solver)."""
+    from hexfail_mj.analysis.actuator_lqr import design_actuator_lqr
+    from hexfail_mj.analysis.lqr import NotStabilizableError, design_lqr
+    from hexfail_mj.analysis.sampling import sampled_spectral_radius
+
+    K = design_lqr(p=PAPER).K
+    radii = [sampled_spectral_radius(K, PAPER, r) for r in (1.0, 1e-3, 1e-38)]
+    assert 1 < radii[0] < radii[1] < np.inf and radii[2] == np.inf
+    with pytest.raises(NotStabilizableError, match="no sampled design at 1e-05 Hz"):
+        design_actuator_lqr(PAPER, 1e-5)
+
+
 def test_record_rate_keeps_the_metrics(case5_4s):
     """Recording at 50 Hz keeps 1 sample in 20; the metrics, reduced at the control rate in the loop, are the same."""
     full = case5_4s

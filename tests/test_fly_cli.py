@@ -65,6 +65,10 @@ def test_log_and_plot(tmp_path, capsys):
         (["--fail", "1", "--at", "12"], "--at 12: the kill must lie within the flight: 0 <= --at <= 9.998 s"),
         (["--rate", "300"], "--rate 300: must divide the physics rate 1000 Hz"),
         (["--rate", "250"], "--rate 250: the sampled loop of the paper's LQR is unstable at this rate"),
+        # found by test_fuzz: a positive rate so slow that its period overflowed the sampled-loop analysis
+        (["--rate", "1.1754943508222875e-38"], "--rate 1.17549e-38: must be >= 0.2 Hz: two control periods within"),
+        (["--rate", "1e-5", "--duration", "1e6", "--max-record-mb", "1e9", "--lqr", "actuator"],
+         "--rate 1e-05: the actuator-aware LQR has no design at this rate: no sampled design at 1e-05 Hz"),
         (["--rotor-inertia", "3e-5"], "--rotor-inertia 3e-05: a rotor inertia needs a motor lag --motor-tau > 0"),
         (["--motor-tau", "1e-300"], "--motor-tau 1e-300: must be 0 (instant motors) or >= the step 0.001 s"),
         (["--altitude", "0.21"], "--altitude 0.21: must be above 0.256 m"),

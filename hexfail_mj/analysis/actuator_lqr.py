@@ -233,7 +233,8 @@ def design_actuator_lqr(
     Raises
     ------
     NotStabilizableError
-        The design's closed loop is not stable (should not happen for a hovering airframe).
+        The design's closed loop is not stable (should not happen for a hovering airframe at a rate that
+        samples its dynamics), or a period so long that its discretisation overflows.
     ValueError
         A rate that is not positive, or a rotor inertia without motor lag.
     """
@@ -258,7 +259,13 @@ def design_actuator_lqr(
         stable = bool(np.all(poles.real < 0))
         Ad = Bd = None
     else:
-        Ad, Bd, Qd, Rd, Nd = sampled_cost(A, B, Qz, R, 1.0 / control_rate_hz)
+        with np.errstate(over="ignore", invalid="ignore"):
+            Ad, Bd, Qd, Rd, Nd = sampled_cost(A, B, Qz, R, 1.0 / control_rate_hz)
+        if not all(np.isfinite(M).all() for M in (Ad, Bd, Qd, Rd, Nd)):
+            raise NotStabilizableError(
+                f"no sampled design at {control_rate_hz:g} Hz: the hover model's growth over one control period "
+                "exceeds a float's range"
+            )
         P = solve_discrete_are(Ad, Bd, Qd, Rd, s=Nd)
         K = np.linalg.solve(Rd + Bd.T @ P @ Bd, Bd.T @ P @ Ad + Nd.T)
         poles = np.linalg.eigvals(Ad - Bd @ K)

@@ -15,6 +15,8 @@ the Nyquist limit of slower loops.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.linalg import expm
 
@@ -25,13 +27,18 @@ __all__ = ["sampled_spectral_radius", "slowest_stable_rate"]
 
 
 def sampled_spectral_radius(K: np.ndarray, p: Airframe, rate_hz: float) -> float:
-    """Spectral radius of the zero-order-hold closed loop Phi - Gamma K at ``rate_hz``."""
+    """Spectral radius of the zero-order-hold closed loop Phi - Gamma K at ``rate_hz``; ``inf`` where
+    the loop is so slow that Phi overflows (its growth over one period exceeds a float's range)."""
     A, B = state_matrix(p), input_matrix(p)
     n, m = B.shape
     M = np.zeros((n + m, n + m))
     M[:n, :n], M[:n, n:] = A, B
-    E = expm(M / float(rate_hz))
-    return float(np.abs(np.linalg.eigvals(E[:n, :n] - E[:n, n:] @ K)).max())
+    with np.errstate(over="ignore", invalid="ignore"):
+        E = expm(M / float(rate_hz))
+        F = E[:n, :n] - E[:n, n:] @ K
+    if not np.isfinite(F).all():
+        return math.inf
+    return float(np.abs(np.linalg.eigvals(F)).max())
 
 
 def slowest_stable_rate(K: np.ndarray, p: Airframe, physics_hz: float = 1000.0) -> float:

@@ -40,7 +40,7 @@ from ..analysis.airframe import PAPER, PAPER_X0, Airframe
 from ..analysis.airframe_file import AirframeFileError, load_airframe
 from ..analysis.controller import Controller
 from ..analysis.failures import Failure, FailureSpecError, parse_detector, parse_failures
-from ..analysis.lqr import design_lqr
+from ..analysis.lqr import NotStabilizableError, design_lqr
 from ..analysis.motors import motor_numbers, rotor_indices
 from ..analysis.sampling import sampled_spectral_radius, slowest_stable_rate
 from ..controllers import (
@@ -321,6 +321,12 @@ class FlightConfig:
             v = getattr(self, name)
             if not _finite(v) or v <= 0:
                 raise FlightConfigError(name, v, "must be a finite number > 0")
+        if 2.0 / self.control_rate_hz > self.duration_s:  # a slower controller never commands a second time
+            raise FlightConfigError(
+                "control_rate_hz",
+                self.control_rate_hz,
+                f"must be >= {2.0 / self.duration_s:g} Hz: two control periods within the {self.duration_s:g}-s flight",
+            )
         last = self.duration_s - 2.0 / self.control_rate_hz  # two control samples after the kill
         if self.failed and (not _finite(self.at_s) or not 0 <= self.at_s <= last):
             raise FlightConfigError(
@@ -377,6 +383,13 @@ class FlightConfig:
                 "a rotor inertia needs a motor lag motor_tau_s > 0: with instant rotors the yaw counter torque "
                 "(Eq 16) destabilises the sampled yaw loop (docs/method.md, erratum E17)",
             )
+        if self.lqr == "actuator":  # (paper, px4 or none: checked above)
+            try:
+                lqr_gains(self.airframe, "actuator", rate)  # kept: the flight's own design, made once
+            except NotStabilizableError as e:
+                raise FlightConfigError(
+                    "control_rate_hz", self.control_rate_hz, f"the actuator-aware LQR has no design at this rate: {e}"
+                ) from None
         if self.record_rate_hz is not None:
             ok = _finite(self.record_rate_hz) and 0 < self.record_rate_hz <= self.control_rate_hz * (1 + 1e-9)
             steps = 1.0 / (self.record_rate_hz * self.timestep_s) if ok else 0.0
