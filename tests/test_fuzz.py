@@ -9,6 +9,7 @@ regression test below.
 """
 
 import json
+import string
 import tempfile
 from pathlib import Path
 
@@ -119,13 +120,19 @@ def test_analyze_never_traces_back(capsys):
     run()
 
 
+#: The characters of the drawn text: ASCII (the files' grammar: TOML's, JSON's and QGC's .params tokens,
+#: quotes, brackets, separators), control characters, and multi-byte ones (accents, CJK, an emoji, zero-width
+#: space, byte-order mark, NUL). An alphabet, not all of Unicode: hypothesis builds its table of every code
+#: point (2.5 s) in each process that first draws unrestricted text, every suite worker of a fresh clone.
+TEXT = string.printable + "\x00\x7f\x1bé߀中😀\u200b\ufeff\u2028"
+
 KEYS = ["name", "description", "CA_ROTOR_COUNT", "CA_ROTOR0_PX", "CA_ROTOR0_PY", "CA_ROTOR0_PZ", "CA_ROTOR0_AX",
         "CA_ROTOR0_AZ", "CA_ROTOR0_CT", "CA_ROTOR0_KM", "CA_ROTOR1_PX", "CA_ROTOR1_PY", "CA_ROTOR1_CT",
         "CA_ROTOR1_KM", "CA_ROTOR2_PX", "CA_ROTOR3_KM", "CA_ROTOR17_PX", "SIH_MASS", "SIH_IXX", "SIH_IYY",
         "SIH_IZZ", "SIH_IXY", "SIH_T_TAU", "omega_max", "rotor_inertia", "yaw_damping", "gravity", "rotor_radius",
         "typo", "CA_ROTOR0_XX"]  # fmt: skip
 VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 20), st.booleans(),
-                   st.text(max_size=5), st.lists(st.integers(), max_size=2), st.none())  # fmt: skip
+                   st.text(TEXT, max_size=5), st.lists(st.integers(), max_size=2), st.none())  # fmt: skip
 
 
 @settings(max_examples=300, deadline=None)
@@ -155,7 +162,7 @@ def test_airframe_file_bytes_fuzz(data, suffix):
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.dictionaries(st.text(max_size=25), st.one_of(st.floats(allow_nan=True), st.text(max_size=4),
+@given(st.dictionaries(st.text(TEXT, max_size=25), st.one_of(st.floats(allow_nan=True), st.text(TEXT, max_size=4),
                                                         st.integers(), st.none()), max_size=6))  # fmt: skip
 def test_noise_file_fuzz(doc):
     """Any JSON object as a noise file: a NoiseModel, or a NoiseFileError line."""
