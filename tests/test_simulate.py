@@ -116,3 +116,30 @@ def test_reproduce_bad_out(tmp_path, capsys):
     f.write_text("x")
     assert reproduce_main(["--out", str(f)]) == 2
     assert "not a folder" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("period_s,steps", [(1e-3, 1), (0.5, 2)])
+def test_a_held_period_is_solve_ivps_dop853_bit_for_bit(p, monkeypatch, period_s, steps):
+    """A held control period of the EOM (A1-A12, Case 3's trim wrench held from the Section 5.1 offset) is what
+    ``solve_ivp(method="DOP853", first_step=period)`` returns, bit for bit: 1 ms is one step of the whole period,
+    taken with scipy's tableau and error norm without solve_ivp; 0.5 s is too long for one step at rtol 1e-12
+    (the error norm rejects it): then solve_ivp itself integrates the period, in the steps it chooses."""
+    from scipy.integrate import solve_ivp
+
+    from hexfail_mj.analysis import simulate
+    from hexfail_mj.analysis.dynamics import eom
+
+    c = make_controller(PAPER_CASES[3], p, setpoint=(0, 0, -2.0, 0))
+    x0 = PAPER_X0 + np.r_[c.setpoint[:3], 0, 0, c.setpoint[3], np.zeros(6)]
+    u = p.mixer() @ c.trim.omega_sq
+
+    def fun(_t, x):
+        return eom(x, u, p, 0.0, 0.0)
+
+    calls = []
+    monkeypatch.setattr(simulate, "solve_ivp", lambda *a, **k: calls.append(a) or solve_ivp(*a, **k))
+    t0, t1 = 2.0, 2.0 + period_s
+    held = simulate._held_period(fun, t0, t1, x0, 1e-12, 1e-13)
+    ref = solve_ivp(fun, (t0, t1), x0, method="DOP853", rtol=1e-12, atol=1e-13, first_step=t1 - t0)
+    np.testing.assert_array_equal(held, ref.y[:, -1])
+    assert len(calls) == (steps > 1) and (len(ref.t) - 1 == 1) == (steps == 1)  # ref.t: the steps it took

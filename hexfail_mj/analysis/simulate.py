@@ -22,7 +22,7 @@ import dataclasses
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853, solve_ivp
 from scipy.linalg import expm
 
 from ..core.paper_controller import paper_tables, rotor_command
@@ -72,6 +72,38 @@ def simulate_linear(
     du = du_c @ ctrl.allocation.realised.T
     omega = (ctrl.omega_r_bar + x @ ctrl.G.T) ** 2  # Omega_r = trim + R_a M du_c (Figure 4)
     return EOMRecord(t, x, du_c, du, omega, "linear")
+
+
+#: DOP853's tableau (scipy's: Hairer's coefficients), stages 0-11, and its two error estimators over the 13 rows.
+_A, _B, _C, _E3, _E5 = DOP853.A, DOP853.B, DOP853.C, DOP853.E3, DOP853.E5
+
+
+def _held_period(fun, t0: float, t1: float, y: np.ndarray, rtol: float, atol: float) -> np.ndarray:
+    """The state at ``t1`` of ``dy/dt = fun(t, y)`` from ``y`` at ``t0``, as ``solve_ivp(fun, (t0, t1), y,
+    method="DOP853", rtol=rtol, atol=atol, first_step=t1 - t0)`` ends, bit for bit.
+
+    That call's first step spans the whole period; where its error estimate accepts it (every held period
+    here: the commands are constant over it and the dynamics smooth), it is the result. This takes that step
+    with scipy's own arithmetic (its tableau, stages and error norm, :class:`scipy.integrate.DOP853`) without
+    the call's set-up per period (a solver, checks of the tolerances and the result's arrays: a third of a
+    held simulation's time); where the error rejects it, it calls ``solve_ivp``, which shortens the step.
+    """
+    rtol = max(rtol, 100 * np.finfo(float).eps)  # as solve_ivp's tolerance check
+    h = min(t0 + (t1 - t0), t1) - t0  # the step of the solver's first attempt, clipped to its end
+    K = np.empty((len(_B) + 1, len(y)))
+    K[0] = fun(t0, y)
+    for s in range(1, len(_B)):
+        K[s] = fun(t0 + _C[s] * h, y + np.dot(K[:s].T, _A[s, :s]) * h)
+    y_new = y + h * np.dot(K[:-1].T, _B)
+    K[-1] = fun(t0 + h, y_new)
+    scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
+    e5, e3 = np.linalg.norm(np.dot(K.T, _E5) / scale) ** 2, np.linalg.norm(np.dot(K.T, _E3) / scale) ** 2
+    if e5 == 0 and e3 == 0 or abs(h) * e5 / np.sqrt((e5 + 0.01 * e3) * len(scale)) < 1:
+        return y_new
+    sol = solve_ivp(fun, (t0, t1), y, rtol=rtol, atol=atol, method="DOP853", first_step=t1 - t0)
+    if not sol.success:
+        raise RuntimeError(f"EOM integration failed: {sol.message}")
+    return sol.y[:, -1]
 
 
 def _omega_and_wrench(tab, x, p, alive, eta=None, stuck=None):
@@ -175,17 +207,14 @@ def simulate_nonlinear(
             wR = float(spin @ omega)
             wR_dot = (wR - wR_prev) / period if k > 0 else 0.0
             wR_prev = wR
-            t0, t1 = k * period, (k + 1) * period  # the whole period first (DOP853 shortens it if its error asks)
-            sol = solve_ivp(
+            x = _held_period(
                 lambda _t, y, u=wrench, a=wR, a_dot=wR_dot: eom(y, u, p, a, a_dot),
-                (t0, t1),
+                k * period,
+                (k + 1) * period,
                 x,
-                rtol=rtol,
-                atol=atol,
-                method="DOP853",
-                first_step=t1 - t0,
+                rtol,
+                atol,
             )
-            x = sol.y[:, -1]
             X_list.append(x)
             t_list.append((k + 1) * period)
         t, X = np.array(t_list), np.array(X_list)
@@ -267,9 +296,7 @@ def simulate_lagged(
         Y_list, y = [y0], y0
         for k in range(n_steps):
             cmd = rotor_command(tab, 0, y[:12]) * alive
-            t0, t1 = k * period, (k + 1) * period  # the whole period first (DOP853 shortens it if its error asks)
-            sol = solve_ivp(rhs, (t0, t1), y, args=(cmd,), rtol=rtol, atol=atol, method="DOP853", first_step=t1 - t0)
-            y = sol.y[:, -1]
+            y = _held_period(lambda t, y_, c=cmd: rhs(t, y_, c), k * period, (k + 1) * period, y, rtol, atol)
             Y_list.append(y)
         t, Y = np.arange(n_steps + 1) * period, np.array(Y_list)
     X, omega = Y[:, :12], Y[:, 12:]
