@@ -385,7 +385,8 @@ class FlightConfig:
             )
         if self.lqr == "actuator":  # (paper, px4 or none: checked above)
             try:
-                lqr_gains(self.airframe, "actuator", rate)  # kept: the flight's own design, made once
+                lqr_gains(self.airframe, "actuator", 1.0 / (self.steps_per_control * self.timestep_s))  # the flight's
+                # own design (prepare_flight's rate, bit for bit), kept for it
             except NotStabilizableError as e:
                 raise FlightConfigError(
                     "control_rate_hz", self.control_rate_hz, f"the actuator-aware LQR has no design at this rate: {e}"
