@@ -5,7 +5,7 @@ campaign; ``analyze``'s whole run is the analysis). Options are drawn from each 
 argparse actions): numbers at and beyond their ranges, NaN and infinities, empty and repeated values, failure
 specs, bad paths, and the airframe and noise files. The property: the parse returns, or raises the one-line
 UsageError the CLI prints with exit 2, and leaves no file behind. A failing example found once becomes a plain
-regression test below.
+regression test in the CLI's own table of bad input (``fly --rate 1.1754943508222875e-38`` in ``test_fly_cli``).
 """
 
 import json

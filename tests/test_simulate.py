@@ -118,8 +118,8 @@ def test_reproduce_bad_out(tmp_path, capsys):
     assert "not a folder" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("period_s,steps", [(1e-3, 1), (0.5, 2)])
-def test_a_held_period_is_solve_ivps_dop853_bit_for_bit(p, monkeypatch, period_s, steps):
+@pytest.mark.parametrize("period_s,one_step", [(1e-3, True), (0.5, False)])
+def test_a_held_period_is_solve_ivps_dop853_bit_for_bit(p, monkeypatch, period_s, one_step):
     """A held control period of the EOM (A1-A12, Case 3's trim wrench held from the Section 5.1 offset) is what
     ``solve_ivp(method="DOP853", first_step=period)`` returns, bit for bit: 1 ms is one step of the whole period,
     taken with scipy's tableau and error norm without solve_ivp; 0.5 s is too long for one step at rtol 1e-12
@@ -142,4 +142,4 @@ def test_a_held_period_is_solve_ivps_dop853_bit_for_bit(p, monkeypatch, period_s
     held = simulate._held_period(fun, t0, t1, x0, 1e-12, 1e-13)
     ref = solve_ivp(fun, (t0, t1), x0, method="DOP853", rtol=1e-12, atol=1e-13, first_step=t1 - t0)
     np.testing.assert_array_equal(held, ref.y[:, -1])
-    assert len(calls) == (steps > 1) and (len(ref.t) - 1 == 1) == (steps == 1)  # ref.t: the steps it took
+    assert len(calls) == (not one_step) and (len(ref.t) == 2) == one_step  # ref.t: t0 and the end of each step
