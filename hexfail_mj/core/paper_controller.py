@@ -207,10 +207,12 @@ def clipped_speeds(wr, wmax, omega):
 
 def rotor_command(tab: PaperTables, c: int, x, om=None) -> np.ndarray:
     """Rotor speed commands Omega [rad/s] of configuration c for the paper state x (from Python); ``om``
-    (n,): the produced rotor speeds the actuator-aware design reads (default: the trim's)."""
+    (n,): the produced rotor speeds the actuator-aware design reads (default: the trim's). Both are passed
+    contiguous, so that every caller's arrays (a row of a record, a slice of a state) get the one compiled
+    signature that ``python -m hexfail_mj.precompile`` builds (a strided row would compile another)."""
     n = tab.omega_r_bar.shape[1]
     wr, omega = np.empty(n), np.empty(n)
-    om = tab.omega_bar[c] if om is None else np.asarray(om, dtype=float)
-    paper_command(tab, c, np.asarray(x, dtype=float), wr, om)
+    om = tab.omega_bar[c] if om is None else np.ascontiguousarray(om, dtype=float)
+    paper_command(tab, c, np.ascontiguousarray(x, dtype=float), wr, om)
     clipped_speeds(wr, tab.omega_r_max, omega)
     return omega
