@@ -143,3 +143,17 @@ def test_a_held_period_is_solve_ivps_dop853_bit_for_bit(p, monkeypatch, period_s
     ref = solve_ivp(fun, (t0, t1), x0, method="DOP853", rtol=1e-12, atol=1e-13, first_step=t1 - t0)
     np.testing.assert_array_equal(held, ref.y[:, -1])
     assert len(calls) == (not one_step) and (len(ref.t) == 2) == one_step  # ref.t: t0 and the end of each step
+
+
+def test_the_eom_command_has_one_compiled_signature(p):
+    """``rotor_command`` hands the compiled controller contiguous arrays: a record's row (a row of a transposed
+    solution, strided) gets the signature ``make install`` precompiled, not a second one compiled on a user's
+    first ``reproduce`` (the rows' commands of every EOM record are computed so)."""
+    from hexfail_mj.core.paper_controller import paper_command, paper_tables, rotor_command
+
+    c = make_controller(PAPER_CASES[3], p)
+    tab = paper_tables([c])
+    strided = np.zeros((12, 3)).T[1]
+    assert not strided.flags.c_contiguous
+    np.testing.assert_array_equal(rotor_command(tab, 0, strided), rotor_command(tab, 0, np.zeros(12)))
+    assert {sig[2].layout for sig in paper_command.signatures} == {"C"}
