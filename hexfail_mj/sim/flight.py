@@ -128,7 +128,9 @@ class FlightConfig:
     detect_delay_s : float
         Time from the kill to the controller's switch [s]; 0 as in the paper.
     control_rate_hz : float
-        Controller rate; must divide the physics rate (1/timestep).
+        Controller rate [Hz]; must divide the physics rate (1/timestep) and leave two control periods in the
+        flight (at least 2 / duration_s); with the paper's LQR, at least its slowest stable rate (333.3 Hz for
+        Table 1), unless ``allow_unstable``.
     altitude_m : float
         Hover altitude above the floor [m] (the setpoint).
     x0 : tuple of 12 floats
