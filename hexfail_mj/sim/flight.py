@@ -356,43 +356,8 @@ class FlightConfig:
             raise FlightConfigError(
                 "lqr", self.lqr, "is the gain of the built-in controllers (paper, px4, none), not of a Python one"
             )
-        physics_hz = 1.0 / self.timestep_s
-        ratio = physics_hz / self.control_rate_hz
-        if ratio < 1 - 1e-3 or abs(ratio - round(ratio)) > 1e-3 * ratio:  # 333.3 stands for 1000/3
-            raise FlightConfigError(
-                "control_rate_hz", self.control_rate_hz, f"must divide the physics rate {physics_hz:g} Hz"
-            )
-        rate = physics_hz / round(ratio)
-        slowest = _slowest_stable_rate(self.airframe, physics_hz) if self.lqr == "paper" else 0.0
-        if rate < slowest * (1 - 1e-9) and not self.allow_unstable and self.lqr == "paper":
-            rho = _spectral_radius(self.airframe, rate)
-            raise FlightConfigError(
-                "control_rate_hz",
-                self.control_rate_hz,
-                f"the sampled loop of the paper's LQR is unstable at this rate (spectral radius {rho:.3f}); the "
-                f"slowest stable rate dividing {physics_hz:g} Hz is {slowest:.4g} Hz (docs/method.md, 'sampled "
-                "control')",
-            )
-        tau, J_r = self.airframe.motor_tau_s, self.airframe.J_r
-        if 0 < tau < self.timestep_s:
-            raise FlightConfigError(
-                "motor_tau_s", tau, f"must be 0 (instant motors) or >= the step {self.timestep_s:g} s"
-            )
-        if J_r > 0 and tau == 0 and (not self.allow_unstable or self.lqr != "paper"):
-            raise FlightConfigError(
-                "J_r",
-                J_r,
-                "a rotor inertia needs a motor lag motor_tau_s > 0: with instant rotors the yaw counter torque "
-                "(Eq 16) destabilises the sampled yaw loop (docs/method.md, erratum E17)",
-            )
-        if self.lqr == "actuator":  # (paper, px4 or none: checked above)
-            try:
-                lqr_gains(self.airframe, "actuator", 1.0 / (self.steps_per_control * self.timestep_s))  # the flight's
-                # own design (prepare_flight's rate, bit for bit), kept for it
-            except NotStabilizableError as e:
-                raise FlightConfigError(
-                    "control_rate_hz", self.control_rate_hz, f"the actuator-aware LQR has no design at this rate: {e}"
-                ) from None
+        self._validate_rotors()
+        self._validate_control_rate()
         if self.record_rate_hz is not None:
             ok = _finite(self.record_rate_hz) and 0 < self.record_rate_hz <= self.control_rate_hz * (1 + 1e-9)
             steps = 1.0 / (self.record_rate_hz * self.timestep_s) if ok else 0.0
@@ -439,6 +404,50 @@ class FlightConfig:
                 f"the record would need {self.record_bytes() / 2**30:.3g} GiB, over the limit of "
                 f"{limit / 2**30:.3g} GiB (max_record_bytes); record less often (record_rate_hz) or fly shorter",
             )
+
+    def _validate_rotors(self) -> None:
+        """The airframe's rotor dynamics against the step and the design (part of :meth:`validate`)."""
+        tau, J_r = self.airframe.motor_tau_s, self.airframe.J_r
+        if 0 < tau < self.timestep_s:
+            raise FlightConfigError(
+                "motor_tau_s", tau, f"must be 0 (instant motors) or >= the step {self.timestep_s:g} s"
+            )
+        if J_r > 0 and tau == 0 and (not self.allow_unstable or self.lqr != "paper"):
+            raise FlightConfigError(
+                "J_r",
+                J_r,
+                "a rotor inertia needs a motor lag motor_tau_s > 0: with instant rotors the yaw counter torque "
+                "(Eq 16) destabilises the sampled yaw loop (docs/method.md, erratum E17)",
+            )
+
+    def _validate_control_rate(self) -> None:
+        """The control rate against the physics rate and the loop's design (part of :meth:`validate`): it
+        divides the physics rate, the paper's sampled loop is stable at it, the actuator-aware LQR has a design."""
+        physics_hz = 1.0 / self.timestep_s
+        ratio = physics_hz / self.control_rate_hz
+        if ratio < 1 - 1e-3 or abs(ratio - round(ratio)) > 1e-3 * ratio:  # 333.3 stands for 1000/3
+            raise FlightConfigError(
+                "control_rate_hz", self.control_rate_hz, f"must divide the physics rate {physics_hz:g} Hz"
+            )
+        rate = physics_hz / round(ratio)
+        slowest = _slowest_stable_rate(self.airframe, physics_hz) if self.lqr == "paper" else 0.0
+        if rate < slowest * (1 - 1e-9) and not self.allow_unstable and self.lqr == "paper":
+            rho = _spectral_radius(self.airframe, rate)
+            raise FlightConfigError(
+                "control_rate_hz",
+                self.control_rate_hz,
+                f"the sampled loop of the paper's LQR is unstable at this rate (spectral radius {rho:.3f}); the "
+                f"slowest stable rate dividing {physics_hz:g} Hz is {slowest:.4g} Hz (docs/method.md, 'sampled "
+                "control')",
+            )
+        if self.lqr == "actuator":  # with paper, px4 or none (validate checked)
+            try:
+                lqr_gains(self.airframe, "actuator", 1.0 / (self.steps_per_control * self.timestep_s))  # the flight's
+                # own design (prepare_flight's rate, bit for bit), kept for it
+            except NotStabilizableError as e:
+                raise FlightConfigError(
+                    "control_rate_hz", self.control_rate_hz, f"the actuator-aware LQR has no design at this rate: {e}"
+                ) from None
 
     def _validate_environment(self) -> None:
         """The landing, wind, turbulence, noise and seed fields."""
